@@ -1,0 +1,123 @@
+"""The ``stepstone`` command: run a trial, draw a terrain, open the viewer."""
+
+import os
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from stepstone.errors import StepstoneError
+
+app = typer.Typer(
+    help="stepstone: a Unitree A1 trotting over stepping stones in MuJoCo.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+
+Kind = Annotated[str, typer.Option("--terrain", "-t", help="aligned | staggered | random | flat")]
+Seed = Annotated[int, typer.Option("--seed", "-s", help="terrain seed (same seed, same course)")]
+
+
+def _fail(exc: StepstoneError) -> None:
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(code=2)
+
+
+@app.command()
+def run(
+    terrain: Kind = "random",
+    seed: Seed = 0,
+    controller: Annotated[str, typer.Option(help="controller name (stand, ...)")] = "stand",
+    duration: Annotated[float, typer.Option(help="time limit, simulated seconds")] = 5.0,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/latest"),
+    video: Annotated[bool, typer.Option(help="render a video if OpenGL is available")] = True,
+    gap_min: Annotated[float, typer.Option(help="smallest gap, m")] = 0.07,
+    gap_max: Annotated[float, typer.Option(help="largest gap, m")] = 0.18,
+    oracle: Annotated[bool, typer.Option(help="give the controller ground-truth state")] = False,
+) -> None:
+    """Run one trial and write config.json, log.npz, summary.json, plots and a video."""
+    from stepstone.experiments.single_run import RunSpec, run_to_folder
+    from stepstone.sim.loop import RunConfig
+    from stepstone.sim.world import WorldConfig
+    from stepstone.terrain import TerrainConfig
+
+    try:
+        spec = RunSpec(
+            terrain=TerrainConfig(kind=terrain, seed=seed, gap_min_m=gap_min, gap_max_m=gap_max),
+            controller=controller,
+            world=WorldConfig(oracle=oracle),
+            run=RunConfig(duration_s=duration),
+            video=video,
+        )
+        report = run_to_folder(spec, out)
+    except StepstoneError as exc:
+        _fail(exc)
+        return
+    o = report.outcome
+    typer.echo(
+        f"{o.kind.value}: {o.reason} after {o.duration_s:.2f} s, {o.distance_m:+.2f} m, "
+        f"{len(o.footsteps)} footsteps ({report.wall_s:.1f} s wall)"
+    )
+    if report.video_note and video:
+        typer.echo(f"no video: {report.video_note}")
+    typer.echo(f"wrote {report.out_dir}/: " + ", ".join(p.name for p in report.files))
+
+
+@app.command("terrain")
+def terrain_picture(
+    kind: Kind = "random",
+    seed: Seed = 0,
+    out: Annotated[Path, typer.Option(help="PNG path")] = Path("terrain.png"),
+    margin: Annotated[float, typer.Option(help="edge margin to outline, m")] = 0.05,
+    gap_min: Annotated[float, typer.Option(help="smallest gap, m")] = 0.07,
+    gap_max: Annotated[float, typer.Option(help="largest gap, m")] = 0.18,
+) -> None:
+    """Draw a course top-down with its steppable faces (and their edge margin)."""
+    from stepstone.terrain import TerrainConfig, make_terrain, plot_terrain
+
+    try:
+        t = make_terrain(TerrainConfig(kind=kind, seed=seed, gap_min_m=gap_min, gap_max_m=gap_max))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        plot_terrain(t, out, margin_m=margin)
+    except StepstoneError as exc:
+        _fail(exc)
+        return
+    typer.echo(f"wrote {out} ({len(t.boxes)} faces, goal at x = {t.goal_x:.2f} m)")
+
+
+@app.command()
+def view(
+    terrain: Kind = "random",
+    seed: Seed = 0,
+    controller: Annotated[str, typer.Option(help="controller name")] = "stand",
+    duration: Annotated[float, typer.Option(help="simulated seconds")] = 30.0,
+) -> None:
+    """Watch a trial in MuJoCo's interactive viewer (needs a display)."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        typer.echo("error: no display (DISPLAY is unset); use `stepstone run --video`", err=True)
+        raise typer.Exit(code=1)
+    import mujoco.viewer
+
+    from stepstone.control.registry import make_controller
+    from stepstone.sim.loop import RunConfig, run_trial
+    from stepstone.sim.world import World
+    from stepstone.terrain import TerrainConfig, make_terrain
+
+    try:
+        world = World(make_terrain(TerrainConfig(kind=terrain, seed=seed)))
+        ctrl = make_controller(controller)
+    except StepstoneError as exc:
+        _fail(exc)
+        return
+    with mujoco.viewer.launch_passive(world.model, world.data) as viewer:
+        result = run_trial(
+            world, ctrl, RunConfig(duration_s=duration, record=False), on_step=lambda w: viewer.sync()
+        )
+    typer.echo(f"{result.outcome.kind.value}: {result.outcome.reason}")
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,116 @@
+"""Configuration of the contact-aided invariant EKF (noise model and priors).
+
+The filter's continuous-time noise model (Hartley et al. 2020, Sec. 4), all isotropic:
+
+* gyroscope ``omega_meas_body = omega_body + b_g + w_g`` with white ``w_g`` of density
+  ``gyro_noise_density`` (rad/s/sqrt(Hz)); a sample averaged over ``dt_s`` then has standard
+  deviation ``gyro_noise_density / sqrt(dt_s)`` per axis;
+* accelerometer ``a_meas_body = R^T (a_world - g_world) + b_a + w_a`` with density
+  ``accel_noise_density`` (m/s^2/sqrt(Hz));
+* biases (body frame) are random walks ``db/dt = w_b`` with densities
+  ``gyro_bias_random_walk`` (rad/s^2/sqrt(Hz)) and ``accel_bias_random_walk`` (m/s^3/sqrt(Hz));
+* a foot in contact may slip: ``dd_world/dt = R w_d`` with ``w_d`` (body frame) of density
+  ``foot_slip_noise_density`` (m/s/sqrt(Hz));
+* forward kinematics ``s_body = R^T (d_world - p_world) + n`` with ``n ~ N(0, sigma^2 I)``,
+  ``sigma = kinematic_noise_std_m``, unless a reading carries its own covariance
+  (``LegMeasurement.cov_foot_body``, e.g. ``J Σ_q J^T`` from encoder noise).
+
+Defaults follow Hartley's reference configuration (a tactical-grade IMU, 1 cm kinematics),
+which is deliberately a little pessimistic for a simulated A1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stepstone.errors import ConfigError, check_range
+from stepstone.estimation.lie import FloatArray
+
+_HUGE = 1e6
+
+
+@dataclass(frozen=True)
+class InEKFConfig:
+    """Noise densities, priors and switches of :class:`~stepstone.estimation.InvariantEKF`.
+
+    Every density or standard deviation must be finite and >= 0 (``kinematic_noise_std_m``
+    and ``gravity_mps2`` must be > 0). Zero process noise is allowed (useful in tests).
+    """
+
+    gyro_noise_density: float = 0.01
+    """Gyroscope white noise, rad/s/sqrt(Hz)."""
+    accel_noise_density: float = 0.1
+    """Accelerometer white noise, m/s^2/sqrt(Hz)."""
+    gyro_bias_random_walk: float = 1e-4
+    """Gyroscope bias random walk, rad/s^2/sqrt(Hz)."""
+    accel_bias_random_walk: float = 1e-3
+    """Accelerometer bias random walk, m/s^3/sqrt(Hz)."""
+    foot_slip_noise_density: float = 0.01
+    """Velocity noise of a foot in contact (slip), body frame, m/s/sqrt(Hz)."""
+    kinematic_noise_std_m: float = 0.01
+    """Std of a body-frame foot position from kinematics, m, when no covariance is given."""
+    estimate_bias: bool = True
+    """Augment the state with gyroscope and accelerometer biases (a Euclidean block)."""
+    initial_gyro_bias_std: float = 0.01
+    """Prior std of each gyroscope bias component, rad/s."""
+    initial_accel_bias_std: float = 0.1
+    """Prior std of each accelerometer bias component, m/s^2."""
+    initial_rotation_std_rad: float = 0.05
+    """Prior std of the rotation error (per axis), used by :meth:`initial_covariance`."""
+    initial_velocity_std_mps: float = 0.1
+    """Prior std of the velocity error, m/s, used by :meth:`initial_covariance`."""
+    initial_position_std_m: float = 0.01
+    """Prior std of the position error, m, used by :meth:`initial_covariance`."""
+    gravity_mps2: float = 9.81
+    """Magnitude of gravity; the world gravity vector is ``(0, 0, -gravity_mps2)``."""
+
+    def __post_init__(self) -> None:
+        nonnegative = (
+            "gyro_noise_density",
+            "accel_noise_density",
+            "gyro_bias_random_walk",
+            "accel_bias_random_walk",
+            "foot_slip_noise_density",
+            "initial_gyro_bias_std",
+            "initial_accel_bias_std",
+            "initial_rotation_std_rad",
+            "initial_velocity_std_mps",
+            "initial_position_std_m",
+        )
+        for name in nonnegative:
+            _check_real(name, getattr(self, name))
+            check_range(name, getattr(self, name), 0.0, _HUGE)
+        for name in ("kinematic_noise_std_m", "gravity_mps2"):
+            value = getattr(self, name)
+            _check_real(name, value)
+            if not (0.0 < float(value) < _HUGE):
+                raise ConfigError(f"{name}={value!r} is out of range: allowed (0, {_HUGE:g})")
+        if not isinstance(self.estimate_bias, bool):
+            raise ConfigError(
+                f"estimate_bias={self.estimate_bias!r} is not allowed: choose True or False"
+            )
+
+    def initial_covariance(self) -> FloatArray:
+        """Diagonal (9, 9) prior of the right-invariant error (rotation, velocity, position).
+
+        A convenience for building the ``BaseEstimate`` that starts the filter.
+        """
+        stds = np.repeat(
+            [
+                self.initial_rotation_std_rad,
+                self.initial_velocity_std_mps,
+                self.initial_position_std_m,
+            ],
+            3,
+        )
+        return np.diag(stds**2)
+
+
+def _check_real(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ConfigError(f"{name}={value!r} is not allowed: a real number is required")
+    if not math.isfinite(float(value)):
+        raise ConfigError(f"{name}={value!r} is not allowed: the value must be finite")

@@ -1,0 +1,261 @@
+"""Contact-aided right-invariant EKF on SE_{2+K}(3) (Hartley et al., IJRR 2020).
+
+State ``X = [[R, v, p, d_1..d_K], [0, I]]``: ``R = R_world_body``, ``v = v_world`` (m/s),
+``p = p_world`` (m) of the IMU and ``d_i`` (m, world) the feet in contact (at most 4), plus
+optional body-frame biases ``b = (b_g, b_a)`` as a Euclidean block. The error is
+right-invariant, ``eta = X_hat X^-1 = exp(xi)``, with ``xi = (xi_R, xi_v, xi_p, xi_d..)``
+in world coordinates, followed by ``zeta = b_hat - b``. Covariance ``P`` is that of
+``(xi, zeta)``, size ``9 + 3K (+ 6)``, in the order ``feet_in_state`` lists the legs.
+
+Propagation (IMU held over ``dt``; ``w = omega - b_g``, ``a = f - b_a``, ``g = (0, 0, -g0)``)::
+
+    R+ = R Γ0(w dt),  v+ = v + R Γ1(w dt) a dt + g dt,
+    p+ = p + v dt + R Γ2(w dt) a dt^2 + g dt^2 / 2,   d+ = d,   b+ = b
+
+which is exact for piecewise-constant readings. The error obeys ``d xi/dt = A xi + Ad w``
+with ``A = [[N, B], [0, 0]]``: ``N`` has ``hat(g)`` in (v, R) and ``I`` in (p, v) (so
+``N^3 = 0``), ``B = -Ad_X[:, (R, v)]`` couples the biases. With ``A`` frozen at the start
+estimate, ``Phi = exp(A dt)`` in closed form: ``e^{N dt} = I + N dt + N^2 dt^2 / 2`` and the
+bias block ``(I dt + N dt^2/2 + N^2 dt^3/6) B``. Then
+``P+ = Phi (P + Ĝ Q Ĝ^T dt) Phi^T`` (Hartley's discretisation), where for isotropic noise
+``Ad Q Ad^T`` is ``σ_g^2 Λ Λ^T + diag(0, σ_a^2 I, 0, σ_d^2 I..)`` with
+``Λ = (I, hat(v), hat(p), hat(d_i)..)``.
+
+Correction: the kinematic reading ``s_i = R^T (d_i - p) + n`` is a left-invariant
+observation ``Y = X^-1 b``; the innovation ``z_i = R s_i - (d_i - p)`` (world frame) is
+linear in ``xi`` with ``H_i = [0, 0, -I, .. I (at d_i) ..]`` and noise ``R Σ_i R^T``; the
+update is ``X+ = exp(K z) X``, ``b+ = b + (K z)_b`` with the Joseph-form covariance.
+A foot whose contact begins is appended with ``d = p + R s`` and error
+``xi_d = xi_p + R n`` (cross-covariances copied from ``p``); a foot whose contact ends is
+marginalised (its rows and columns dropped). ``correct`` removes ended contacts, updates
+with the continuing ones, then adds the new ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stepstone.errors import ConfigError
+from stepstone.estimation.config import InEKFConfig
+from stepstone.estimation.lie import FloatArray, gammas, hat, hat_columns, so3_exp_and_jacobian
+from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
+
+_NAV = 9  # rotation, velocity, position
+
+
+class _Layout:
+    """Constant matrices for a state with ``k`` feet (cached per k)."""
+
+    def __init__(self, k: int, cfg: InEKFConfig) -> None:
+        self.k = k
+        self.nn = _NAV + 3 * k
+        self.n = self.nn + (6 if cfg.estimate_bias else 0)
+        q = np.zeros(self.n)  # the diagonal part of Ĝ Q Ĝ^T per second
+        q[3:6] = cfg.accel_noise_density**2
+        q[_NAV : self.nn] = cfg.foot_slip_noise_density**2
+        if cfg.estimate_bias:
+            q[self.nn : self.nn + 3] = cfg.gyro_bias_random_walk**2
+            q[self.nn + 3 :] = cfg.accel_bias_random_walk**2
+        self.q_diag = q
+        self.lam = np.zeros((self.nn, 3))
+        self.lam[:3] = np.eye(3)
+        h = np.zeros((3 * k, self.n))
+        for j in range(k):
+            h[3 * j : 3 * j + 3, 6:9] = -np.eye(3)
+            h[3 * j : 3 * j + 3, _NAV + 3 * j : _NAV + 3 * j + 3] = np.eye(3)
+        self.h = h
+        self.eye = np.eye(self.n)
+        self._phi_dt = -1.0
+        self._phi = self.eye
+
+    def phi_nav(self, dt: float, g_hat: FloatArray) -> FloatArray:
+        """``exp(N dt)`` embedded in an identity of size n (cached for the last dt)."""
+        if dt != self._phi_dt:
+            phi = np.eye(self.n)
+            phi[3:6, 0:3] = g_hat * dt
+            phi[6:9, 0:3] = g_hat * (0.5 * dt * dt)
+            phi[6:9, 3:6] = np.eye(3) * dt
+            self._phi, self._phi_dt = phi, dt
+        return self._phi
+
+
+class InvariantEKF:
+    """Contact-aided right-invariant EKF; see the module docstring for the model."""
+
+    def __init__(self, config: InEKFConfig, initial: BaseEstimate) -> None:
+        if not isinstance(config, InEKFConfig):
+            raise ConfigError(f"config must be an InEKFConfig, not {type(config).__name__}")
+        if not isinstance(initial, BaseEstimate):
+            raise ConfigError(f"initial must be a BaseEstimate, not {type(initial).__name__}")
+        r = initial.R_world_body
+        if np.abs(r.T @ r - np.eye(3)).max() > 1e-6 or np.linalg.det(r) <= 0.0:
+            raise ConfigError("initial.R_world_body is not a rotation: R^T R = I, det R = +1")
+        cov = initial.covariance
+        scale = max(1.0, float(np.abs(cov).max()))
+        if np.abs(cov - cov.T).max() > 1e-9 * scale:
+            raise ConfigError("initial.covariance is not symmetric: it must equal its transpose")
+        if float(np.linalg.eigvalsh(cov).min()) < -1e-12 * scale:
+            raise ConfigError("initial.covariance has a negative eigenvalue: it must be PSD")
+        self._cfg = config
+        self._bias = config.estimate_bias
+        self._R = r.copy()
+        self._C = np.stack([initial.v_world, initial.p_world], axis=1)  # (3, 2 + K) columns
+        self._bg = initial.bias_gyro.copy()
+        self._ba = initial.bias_accel.copy()
+        self._t = initial.t_s
+        self._feet: tuple[int, ...] = ()
+        self._feet_idx = np.zeros(0, dtype=np.intp)
+        self._layouts = [_Layout(k, config) for k in range(N_LEGS + 1)]
+        n = self._layouts[0].n
+        self._P = np.zeros((n, n))
+        self._P[:_NAV, :_NAV] = 0.5 * (cov + cov.T)
+        if self._bias:
+            b_var = [config.initial_gyro_bias_std**2] * 3 + [config.initial_accel_bias_std**2] * 3
+            self._P[_NAV:, _NAV:] = np.diag(b_var)
+        self._g = np.array([0.0, 0.0, -config.gravity_mps2])
+        self._g_hat = hat(self._g)
+        self._kin_var = config.kinematic_noise_std_m**2
+
+    @property
+    def config(self) -> InEKFConfig:
+        return self._cfg
+
+    @property
+    def feet_in_state(self) -> tuple[int, ...]:
+        """Legs (0..3, FR FL RR RL) whose foot positions are in the state, in state order."""
+        return self._feet
+
+    @property
+    def full_covariance(self) -> FloatArray:
+        """Copy of the whole covariance (9 + 3K (+ 6) square): (R, v, p, feet.., b_g, b_a)."""
+        return self._P.copy()
+
+    @property
+    def foot_positions_world(self) -> FloatArray:
+        """Estimated world positions (K, 3) of the feet in the state, in state order."""
+        return np.array(self._C[:, 2:].T)
+
+    def estimate(self) -> BaseEstimate:
+        """The current base estimate and the (9, 9) covariance of its (R, v, p) error."""
+        return BaseEstimate(
+            R_world_body=self._R,
+            v_world=self._C[:, 0],
+            p_world=self._C[:, 1],
+            covariance=self._P[:_NAV, :_NAV],
+            bias_gyro=self._bg,
+            bias_accel=self._ba,
+            t_s=self._t,
+        )
+
+    def propagate(self, imu: ImuSample) -> None:
+        """Integrate one IMU sample (held over ``imu.dt_s``) and grow the covariance."""
+        dt = imu.dt_s
+        cfg = self._cfg
+        lay = self._layouts[len(self._feet)]
+        nn = lay.nn
+        r, c = self._R, self._C
+        w = imu.gyro_body - self._bg
+        a = imu.accel_body - self._ba
+        # Covariance first: A, Ĝ are evaluated at the estimate at the start of the step.
+        hats = hat_columns(c)  # hat(v), hat(p), hat(d_i)
+        lam = lay.lam
+        lam[3:] = hats.reshape(-1, 3)
+        p_mat = self._P
+        p_mat[:nn, :nn] += (cfg.gyro_noise_density**2 * dt) * (lam @ lam.T)
+        p_mat.flat[:: lay.n + 1] += lay.q_diag * dt
+        phi = lay.phi_nav(dt, self._g_hat)
+        if self._bias:
+            phi = phi.copy()
+            h_r = hats @ r  # hat(v) R, hat(p) R, hat(d_i) R
+            g_r = self._g_hat @ r
+            dt2 = dt * dt
+            bg, ba = slice(nn, nn + 3), slice(nn + 3, nn + 6)
+            phi[0:3, bg] = r * -dt
+            phi[3:6, bg] = h_r[0] * -dt - g_r * (0.5 * dt2)
+            phi[3:6, ba] = r * -dt
+            phi[6:9, bg] = h_r[1] * -dt - h_r[0] * (0.5 * dt2) - g_r * (dt2 * dt / 6.0)
+            phi[6:9, ba] = r * (-0.5 * dt2)
+            phi[_NAV:nn, bg] = h_r[2:].reshape(-1, 3) * -dt
+        self._P = phi @ p_mat @ phi.T
+        # Mean: exact integration of piecewise-constant readings.
+        g0, g1, g2 = gammas(w * dt)
+        ra = r @ (np.vstack((g1, g2)) @ a).reshape(2, 3).T  # R Γ1 a, R Γ2 a
+        v = c[:, 0]
+        c[:, 1] += v * dt + ra[:, 1] * (dt * dt) + self._g * (0.5 * dt * dt)
+        c[:, 0] += ra[:, 0] * dt + self._g * dt
+        self._R = r @ g0
+        self._t += dt
+
+    def correct(self, legs: LegMeasurement) -> None:
+        """Apply one kinematic reading: drop ended contacts, update, then add new contacts."""
+        contact = legs.contact
+        if any(not contact[leg] for leg in self._feet):
+            self._relayout(tuple(f for f in self._feet if contact[f]), legs)
+        if self._feet:
+            self._update(legs)
+        new = tuple(leg for leg in range(N_LEGS) if contact[leg] and leg not in self._feet)
+        if new:
+            self._relayout(tuple(sorted(self._feet + new)), legs)
+
+    def _noise_blocks(self, legs: LegMeasurement, feet_idx: np.ndarray) -> FloatArray | None:
+        """World-frame kinematic covariances ``R Σ_i R^T`` (m, 3, 3), or None if isotropic."""
+        if legs.cov_foot_body is None:
+            return None
+        return np.asarray(self._R @ legs.cov_foot_body[feet_idx] @ self._R.T)
+
+    def _update(self, legs: LegMeasurement) -> None:
+        lay = self._layouts[len(self._feet)]
+        r, c, p_mat, h = self._R, self._C, self._P, lay.h
+        m3 = 3 * lay.k
+        z = (r @ legs.p_foot_body[self._feet_idx].T - c[:, 2:] + c[:, 1:2]).T.ravel()
+        pht = p_mat[:, 6:9]  # P H^T, using the structure of H: columns d_i minus p
+        pht = (p_mat[:, _NAV : lay.nn].reshape(lay.n, lay.k, 3) - pht[:, None, :]).reshape(
+            lay.n, m3
+        )
+        s_mat = h @ pht
+        blocks = self._noise_blocks(legs, self._feet_idx)
+        n_mat = np.zeros((m3, m3))
+        if blocks is None:
+            n_mat.flat[:: m3 + 1] = self._kin_var
+        else:
+            for j in range(lay.k):
+                n_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = blocks[j]
+        s_mat += n_mat
+        gain = np.linalg.solve(s_mat, pht.T).T  # (n, 3K)
+        delta = gain @ z
+        g0, g1 = so3_exp_and_jacobian(delta[:3])
+        self._R = g0 @ r
+        self._C = g0 @ c + g1 @ delta[3 : lay.nn].reshape(-1, 3).T
+        if self._bias:
+            self._bg = self._bg + delta[lay.nn : lay.nn + 3]
+            self._ba = self._ba + delta[lay.nn + 3 :]
+        ikh = lay.eye - gain @ h
+        p_new = ikh @ p_mat @ ikh.T + gain @ n_mat @ gain.T
+        self._P = 0.5 * (p_new + p_new.T)
+
+    def _relayout(self, feet: tuple[int, ...], legs: LegMeasurement) -> None:
+        """Change the feet in the state to ``feet`` (sorted); new feet start at p + R s."""
+        old = {leg: j for j, leg in enumerate(self._feet)}
+        nn_old = _NAV + 3 * len(self._feet)
+        src = list(range(_NAV))
+        cols = [0, 1]
+        for leg in feet:
+            j = old.get(leg)
+            src += list(range(6, 9)) if j is None else list(range(_NAV + 3 * j, _NAV + 3 * j + 3))
+            cols.append(1 if j is None else 2 + j)
+        if self._bias:
+            src += list(range(nn_old, nn_old + 6))
+        idx = np.asarray(src, dtype=np.intp)
+        p_mat = self._P[np.ix_(idx, idx)]
+        c = self._C[:, cols]
+        new = [k for k, leg in enumerate(feet) if leg not in old]
+        if new:
+            legs_new = np.asarray([feet[k] for k in new], dtype=np.intp)
+            c[:, [2 + k for k in new]] += self._R @ legs.p_foot_body[legs_new].T
+            blocks = self._noise_blocks(legs, legs_new)
+            for i, k in enumerate(new):
+                blk = slice(_NAV + 3 * k, _NAV + 3 * k + 3)
+                p_mat[blk, blk] += np.eye(3) * self._kin_var if blocks is None else blocks[i]
+        self._P, self._C = p_mat, c
+        self._feet = feet
+        self._feet_idx = np.asarray(feet, dtype=np.intp)

@@ -1,0 +1,62 @@
+"""Leg forward kinematics and foot Jacobians of the A1, computed by MuJoCo.
+
+A private robot-only MuJoCo model (no terrain) is posed with the trunk at the
+origin, level, so world and trunk frames coincide: positions and Jacobians come
+out in the trunk ("body") frame.  The controllers use these with their own base
+estimate; nothing here touches the simulated world.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from stepstone.errors import ConfigError
+from stepstone.robot import a1, mjcf
+
+FloatArray = NDArray[np.float64]
+
+
+class LegKinematics:
+    """Foot positions (trunk frame) and their Jacobians w.r.t. the 12 joint angles."""
+
+    def __init__(self) -> None:
+        self.model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
+        self.data = mujoco.MjData(self.model)
+        self._site = [self.model.site(f"{n}_foot").id for n in a1.LEG_NAMES]
+        self._jacp = np.zeros((3, self.model.nv))
+        self._q_posed: FloatArray | None = None
+
+    def _pose(self, q_joints: FloatArray) -> None:
+        q = np.asarray(q_joints, dtype=np.float64)
+        if q.shape != (a1.N_JOINTS,) or not np.all(np.isfinite(q)):
+            raise ConfigError(f"q_joints must be 12 finite joint angles, got {q!r}")
+        if self._q_posed is not None and np.array_equal(q, self._q_posed):
+            return
+        d = self.data
+        d.qpos[:7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+        d.qpos[7:] = q
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+        self._q_posed = q.copy()
+
+    def foot_positions_body(self, q_joints: FloatArray) -> FloatArray:
+        """(4, 3) foot-sphere centres in the trunk frame, m."""
+        self._pose(q_joints)
+        return self.data.site_xpos[self._site].copy()
+
+    def foot_jacobians_body(self, q_joints: FloatArray) -> FloatArray:
+        """(4, 3, 3): d p_foot_body[leg] / d q_joints[leg's three joints]."""
+        self._pose(q_joints)
+        out = np.empty((a1.N_LEGS, 3, 3))
+        for leg, site in enumerate(self._site):
+            mujoco.mj_jacSite(self.model, self.data, self._jacp, None, site)
+            out[leg] = self._jacp[:, 6 + 3 * leg : 9 + 3 * leg]
+        return out
+
+    def foot_positions_world(
+        self, q_joints: FloatArray, p_world: FloatArray, R_world_body: FloatArray
+    ) -> FloatArray:
+        """(4, 3) foot positions in the world for a given trunk pose."""
+        return np.asarray(p_world) + self.foot_positions_body(q_joints) @ np.asarray(R_world_body).T

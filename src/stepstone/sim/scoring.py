@@ -1,0 +1,104 @@
+"""Scoring a trial: success, fall, foot in a gap or timeout, and the footstep log.
+
+The monitor reads ground truth only; it never feeds anything back to a controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stepstone.errors import check_range
+from stepstone.robot import a1
+from stepstone.sim.types import Footstep, GroundTruth, Outcome, OutcomeKind
+from stepstone.sim.world import World
+
+
+@dataclass(frozen=True)
+class ScoringConfig:
+    """Thresholds that end a trial.
+
+    min_trunk_height_m: trunk origin below this height above the surface under it is a fall.
+    max_tilt_rad: |roll| or |pitch| above this is a fall.
+    gap_depth_m: a foot-sphere centre this far below the stone tops is a foot in a gap.
+    goal_margin_m: the trunk must be this far past the goal platform's front edge.
+    """
+
+    min_trunk_height_m: float = 0.12
+    max_tilt_rad: float = 0.8
+    gap_depth_m: float = 0.04
+    goal_margin_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        check_range("min_trunk_height_m", self.min_trunk_height_m, 0.0, 0.4)
+        check_range("max_tilt_rad", self.max_tilt_rad, 0.05, np.pi)
+        check_range("gap_depth_m", self.gap_depth_m, 0.005, 0.5)
+        check_range("goal_margin_m", self.goal_margin_m, 0.0, 2.0)
+
+
+# Robot bodies whose touching the environment is a fall: the trunk, hips and thighs.
+_FALL_BODIES = ("trunk", "imu_link") + tuple(
+    f"{leg}_{part}" for leg in a1.LEG_NAMES for part in ("hip", "shoulder", "thigh")
+)
+
+
+class TrialMonitor:
+    """Watches a :class:`World` and says when and how the trial ended."""
+
+    def __init__(self, world: World, config: ScoringConfig | None = None) -> None:
+        self.world = world
+        self.config = config or ScoringConfig()
+        m = world.model
+        fall_body_ids = {m.body(name).id for name in _FALL_BODIES}
+        self._fall_geoms = np.array(
+            [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in fall_body_ids]
+        )
+        self._x0 = float(world.data.qpos[0])
+        self._top_z = float(max(b.top_z for b in world.terrain.boxes))
+        self._was_in_contact = world.foot_contact_truth()
+        self.footsteps: list[Footstep] = []
+
+    def distance_m(self) -> float:
+        return float(self.world.data.qpos[0]) - self._x0
+
+    def _log_touchdowns(self, contact: np.ndarray, p_feet: np.ndarray) -> None:
+        terrain = self.world.terrain
+        for leg in np.flatnonzero(contact & ~self._was_in_contact):
+            p = p_feet[leg]
+            surface = "gap"
+            for box in terrain.boxes:
+                if bool(box.contains(p[None, :2])[0]):
+                    surface = box.name
+                    break
+            self.footsteps.append(Footstep(int(leg), self.world.t_s, tuple(map(float, p)), surface))
+        self._was_in_contact = contact
+
+    def check(self, truth: GroundTruth) -> tuple[OutcomeKind, str] | None:
+        """Update the footstep log from ``truth`` (the world's current ground truth);
+        return (kind, reason) if the trial is over, else None."""
+        self._log_touchdowns(truth.foot_contact, truth.p_feet_world)
+        terrain, cfg = self.world.terrain, self.config
+        base = truth.base
+        # Heights are measured from the stone tops, not the pit floor under a gap.
+        top_z = self._top_z
+        if base.p_world[2] - top_z < cfg.min_trunk_height_m:
+            return OutcomeKind.FALL, "trunk too low"
+        roll, pitch, _ = base.roll_pitch_yaw()
+        if max(abs(roll), abs(pitch)) > cfg.max_tilt_rad:
+            return OutcomeKind.FALL, f"tilt too large (roll {roll:.2f}, pitch {pitch:.2f} rad)"
+        touching = self.world.contact_geom_pairs()[:, 0]
+        hit = touching[np.isin(touching, self._fall_geoms)]
+        if hit.size:
+            name = self.world.model.geom(int(hit[0])).name
+            return OutcomeKind.FALL, f"{name} touched the environment"
+        low = truth.p_feet_world[:, 2] < top_z - cfg.gap_depth_m
+        if np.any(low):
+            leg = int(np.flatnonzero(low)[0])
+            return OutcomeKind.FOOT_IN_GAP, f"{a1.LEG_NAMES[leg]} foot in a gap"
+        if base.p_world[0] > terrain.goal_x + cfg.goal_margin_m:
+            return OutcomeKind.SUCCESS, "reached the goal platform"
+        return None
+
+    def outcome(self, kind: OutcomeKind, reason: str, duration_s: float) -> Outcome:
+        return Outcome(kind, reason, duration_s, self.distance_m(), tuple(self.footsteps))

@@ -1,0 +1,135 @@
+"""The small typed values that flow out of the simulator.
+
+``SensorReadings`` is all a controller sees: what a real A1 provides.  Ground truth
+(``GroundTruth``) is kept apart, for scoring and for runs that ask for an oracle
+explicitly (then it rides along in ``SensorReadings.oracle``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepstone.errors import SensorError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+def _checked(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise SensorError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise SensorError(f"{name} contains NaN or inf: {arr}")
+    return arr
+
+
+@dataclass(frozen=True)
+class BaseState:
+    """Ground-truth trunk state.  ``omega_body`` is the angular velocity in the trunk frame."""
+
+    p_world: FloatArray
+    quat_wxyz: FloatArray
+    R_world_body: FloatArray
+    v_world: FloatArray
+    omega_body: FloatArray
+
+    def roll_pitch_yaw(self) -> tuple[float, float, float]:
+        """ZYX Euler angles (roll, pitch, yaw) of ``R_world_body``, rad (for scoring, plots)."""
+        R = self.R_world_body
+        roll = float(np.arctan2(R[2, 1], R[2, 2]))
+        pitch = float(-np.arcsin(np.clip(R[2, 0], -1.0, 1.0)))
+        yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+        return roll, pitch, yaw
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What the simulator knows and a real robot does not."""
+
+    t_s: float
+    base: BaseState
+    q_joints: FloatArray  # (12,) rad
+    dq_joints: FloatArray  # (12,) rad/s
+    p_feet_world: FloatArray  # (4, 3) foot-sphere centres
+    foot_contact: BoolArray  # (4,) foot geom touches the terrain
+
+
+@dataclass(frozen=True)
+class SensorReadings:
+    """One sample of the A1's own sensors (leg order FR, FL, RR, RL; joints hip, thigh, calf).
+
+    ``accel_body`` is the IMU's specific force (reads about +9.81 m/s^2 along body z
+    when standing level).  ``foot_contact`` is the thresholded foot force sensor.
+    ``oracle`` is ``None`` unless the run asked for ground truth.
+    """
+
+    t_s: float
+    gyro_body: FloatArray  # (3,) rad/s
+    accel_body: FloatArray  # (3,) m/s^2
+    q_joints: FloatArray  # (12,) rad
+    dq_joints: FloatArray  # (12,) rad/s
+    foot_contact: BoolArray  # (4,)
+    oracle: GroundTruth | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gyro_body", _checked("gyro_body", self.gyro_body, (3,)))
+        object.__setattr__(self, "accel_body", _checked("accel_body", self.accel_body, (3,)))
+        object.__setattr__(self, "q_joints", _checked("q_joints", self.q_joints, (12,)))
+        object.__setattr__(self, "dq_joints", _checked("dq_joints", self.dq_joints, (12,)))
+        contact = np.asarray(self.foot_contact, dtype=bool)
+        if contact.shape != (4,):
+            raise SensorError(f"foot_contact must have shape (4,), got {contact.shape}")
+        object.__setattr__(self, "foot_contact", contact)
+
+
+class OutcomeKind(StrEnum):
+    """How a trial ended."""
+
+    SUCCESS = "success"
+    FALL = "fall"
+    FOOT_IN_GAP = "foot_in_gap"
+    TIMEOUT = "timeout"
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """A touchdown: which leg, when, where, and what it landed on."""
+
+    leg: int
+    t_s: float
+    p_world: tuple[float, float, float]
+    surface: str  # the terrain box name, or "gap"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The result of one trial.  ``reason`` details a fall (e.g. "trunk too low")."""
+
+    kind: OutcomeKind
+    reason: str
+    duration_s: float
+    distance_m: float  # forward (x) distance the trunk travelled
+    footsteps: tuple[Footstep, ...] = field(default=())
+
+    @property
+    def success(self) -> bool:
+        return self.kind is OutcomeKind.SUCCESS
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "kind": self.kind.value,
+            "reason": self.reason,
+            "success": self.success,
+            "duration_s": self.duration_s,
+            "distance_m": self.distance_m,
+            "n_footsteps": len(self.footsteps),
+            "footsteps": [
+                {"leg": f.leg, "t_s": f.t_s, "p_world": list(f.p_world), "surface": f.surface}
+                for f in self.footsteps
+            ],
+        }

@@ -1,0 +1,152 @@
+"""The MuJoCo world: the A1 standing on a terrain, stepped with joint torques.
+
+``World.step(torques)`` advances the physics and returns only what a real A1
+measures (:class:`SensorReadings`); ground truth comes from ``World.ground_truth()``
+and reaches a controller only when ``WorldConfig.oracle`` is set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from stepstone.errors import ConfigError, SimulationError, check_range
+from stepstone.robot import a1, mjcf
+from stepstone.sim.types import BaseState, FloatArray, GroundTruth, SensorReadings
+from stepstone.terrain import Terrain
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Physics and sensing settings.
+
+    physics_dt_s: MuJoCo time step (default 1 ms, 1 kHz; allowed 0.1-2 ms).
+    contact_threshold_n: foot force above which the contact sensor reads True.
+    oracle: attach ground truth to every ``SensorReadings`` (for oracle runs).
+    spawn_xy_m: where the trunk starts, on the start platform.
+    """
+
+    physics_dt_s: float = 0.001
+    contact_threshold_n: float = 5.0
+    oracle: bool = False
+    spawn_xy_m: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check_range("physics_dt_s", self.physics_dt_s, 1e-4, 2e-3)
+        check_range("contact_threshold_n", self.contact_threshold_n, 0.0, 100.0)
+        if len(self.spawn_xy_m) != 2:
+            raise ConfigError(f"spawn_xy_m must be (x, y), got {self.spawn_xy_m!r}")
+
+
+def build_model(terrain: Terrain, physics_dt_s: float = 0.001) -> mujoco.MjModel:
+    """Compile the A1 plus ``terrain`` into one MuJoCo model."""
+    xml = mjcf.robot_xml(timestep_s=physics_dt_s, extra_worldbody=terrain.mjcf())
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+class World:
+    """The A1 on a terrain.  Not thread-safe; one per process or per trial."""
+
+    def __init__(self, terrain: Terrain, config: WorldConfig | None = None) -> None:
+        self.terrain = terrain
+        self.config = config or WorldConfig()
+        self.model = build_model(terrain, self.config.physics_dt_s)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._trunk_id = m.body("trunk").id
+        self._foot_geom = np.array([m.geom(f"{n}_foot").id for n in a1.LEG_NAMES])
+        self._foot_site = np.array([m.site(f"{n}_foot").id for n in a1.LEG_NAMES])
+        self._robot_geom = m.body_rootid[m.geom_bodyid] == self._trunk_id
+        self._adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
+        self._touch_adr = np.array([self._adr[f"{n}_touch"] for n in a1.LEG_NAMES])
+        self._qj = slice(7, 7 + a1.N_JOINTS)
+        self._dqj = slice(6, 6 + a1.N_JOINTS)
+        self.reset()
+
+    # --- state -------------------------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, q_joints: FloatArray | None = None) -> SensorReadings:
+        """Put the A1 at the spawn point, level, feet just touching, at rest."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        x, y = self.config.spawn_xy_m
+        ground_z = float(self.terrain.top_height(np.array([[x, y]]))[0])
+        d.qpos[0:3] = (x, y, ground_z + a1.NOMINAL_STANDING_HEIGHT_M)
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._qj] = a1.NOMINAL_JOINT_ANGLES_RAD if q_joints is None else q_joints
+        mujoco.mj_forward(m, d)
+        return self.readings()
+
+    def step(self, torques: FloatArray, n_substeps: int = 1) -> SensorReadings:
+        """Apply joint torques (N m, clipped to the motor limits) for ``n_substeps`` physics steps."""
+        tau = np.asarray(torques, dtype=np.float64)
+        if tau.shape != (a1.N_JOINTS,):
+            raise SimulationError(f"torques must have shape (12,), got {tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            raise SimulationError(f"torques contain NaN or inf: {tau}")
+        self.data.ctrl[:] = tau  # MuJoCo clips to ctrlrange = +-MOTOR_TORQUE_LIMIT_NM
+        for _ in range(n_substeps):
+            mujoco.mj_step(self.model, self.data)
+        if not np.all(np.isfinite(self.data.qpos)):
+            raise SimulationError(f"simulation diverged at t={self.t_s:.4f} s")
+        return self.readings()
+
+    # --- sensing -------------------------------------------------------------------
+    def readings(self) -> SensorReadings:
+        """The A1's own sensors, from MuJoCo's sensor data."""
+        s = self.data.sensordata
+        gyro, acc = self._adr["gyro"], self._adr["accelerometer"]
+        return SensorReadings(
+            t_s=self.t_s,
+            gyro_body=s[gyro : gyro + 3].copy(),
+            accel_body=s[acc : acc + 3].copy(),
+            q_joints=self.data.qpos[self._qj].copy(),
+            dq_joints=self.data.qvel[self._dqj].copy(),
+            foot_contact=s[self._touch_adr] > self.config.contact_threshold_n,
+            oracle=self.ground_truth() if self.config.oracle else None,
+        )
+
+    def base_state(self) -> BaseState:
+        d = self.data
+        quat = d.qpos[3:7].copy()
+        R = d.xmat[self._trunk_id].reshape(3, 3).copy()
+        return BaseState(
+            p_world=d.qpos[0:3].copy(),
+            quat_wxyz=quat,
+            R_world_body=R,
+            v_world=d.qvel[0:3].copy(),  # MuJoCo free joint: linear velocity in world
+            omega_body=d.qvel[3:6].copy(),  # ... and angular velocity in the body frame
+        )
+
+    def ground_truth(self) -> GroundTruth:
+        d = self.data
+        return GroundTruth(
+            t_s=self.t_s,
+            base=self.base_state(),
+            q_joints=d.qpos[self._qj].copy(),
+            dq_joints=d.qvel[self._dqj].copy(),
+            p_feet_world=d.site_xpos[self._foot_site].copy(),
+            foot_contact=self.foot_contact_truth(),
+        )
+
+    def contact_geom_pairs(self) -> np.ndarray:
+        """(k, 2) array of (robot geom, other geom) for each contact with the environment."""
+        n = self.data.ncon
+        g = np.stack([self.data.contact.geom1[:n], self.data.contact.geom2[:n]], axis=1)
+        robot = self._robot_geom[g]
+        mixed = robot[:, 0] != robot[:, 1]
+        g, robot = g[mixed], robot[mixed]
+        return np.where(robot[:, :1], g, g[:, ::-1])
+
+    def foot_contact_truth(self) -> np.ndarray:
+        """(4,) bool: each foot geom touches the environment (not the robot itself)."""
+        return np.isin(self._foot_geom, self.contact_geom_pairs()[:, 0])
+
+    @property
+    def foot_geom_ids(self) -> np.ndarray:
+        return self._foot_geom.copy()

@@ -1,0 +1,37 @@
+"""stepstone.terrain: seeded stepping-stone courses and their ground truth.
+
+``make_terrain(TerrainConfig(kind=..., seed=...))`` gives a :class:`Terrain`: its boxes
+(steppable top faces, all at z = 0), the pit floor height, ``is_steppable`` /
+``top_height`` queries, the gaps along x, and ``mjcf()`` geoms for ``<worldbody>``.
+``plot_terrain`` (in ``stepstone.terrain.plot``) draws it top-down. See
+``stepstone.terrain.generators`` for how each kind is built.
+"""
+
+from stepstone.terrain.box import BOX_KINDS, Box
+from stepstone.terrain.config import (
+    BLOCK_LENGTH_M,
+    BLOCK_WIDTH_M,
+    NOMINAL_FOOT_Y_M,
+    TERRAIN_KINDS,
+    TerrainConfig,
+)
+from stepstone.terrain.generators import make_terrain
+from stepstone.terrain.mjcf import CONAFFINITY, CONTYPE, FLOOR_GEOM_NAME
+from stepstone.terrain.plot import plot_terrain
+from stepstone.terrain.terrain import Terrain
+
+__all__ = [
+    "BLOCK_LENGTH_M",
+    "BLOCK_WIDTH_M",
+    "BOX_KINDS",
+    "CONAFFINITY",
+    "CONTYPE",
+    "FLOOR_GEOM_NAME",
+    "NOMINAL_FOOT_Y_M",
+    "TERRAIN_KINDS",
+    "Box",
+    "Terrain",
+    "TerrainConfig",
+    "make_terrain",
+    "plot_terrain",
+]

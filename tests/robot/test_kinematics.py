@@ -1,0 +1,59 @@
+"""Leg kinematics: Jacobians against central finite differences of foot positions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stepstone.errors import StepstoneError
+from stepstone.robot import a1
+from stepstone.robot.kinematics import LegKinematics
+
+
+@pytest.fixture(scope="module")
+def kin() -> LegKinematics:
+    return LegKinematics()
+
+
+def test_nominal_feet_are_under_the_hips(kin: LegKinematics) -> None:
+    p = kin.foot_positions_body(a1.NOMINAL_JOINT_ANGLES_RAD)
+    for leg in range(4):
+        hip = a1.hip_position_body(leg)
+        assert p[leg, 0] == pytest.approx(hip[0], abs=1e-9)
+        assert p[leg, 1] == pytest.approx(hip[1] + a1.LEG_SIDE_SIGN[leg] * a1.THIGH_OFFSET_Y_M)
+        assert p[leg, 2] == pytest.approx(-(a1.NOMINAL_STANDING_HEIGHT_M - a1.FOOT_RADIUS_M))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_foot_jacobians_match_finite_differences(kin: LegKinematics, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    lo, hi = a1.JOINT_RANGES_RAD[:, 0], a1.JOINT_RANGES_RAD[:, 1]
+    q = rng.uniform(lo + 0.1, np.minimum(hi - 0.1, lo + 2.5))
+    J = kin.foot_jacobians_body(q)
+    eps = 1e-6
+    for leg in range(4):
+        for j in range(3):
+            dq = np.zeros(12)
+            dq[3 * leg + j] = eps
+            fd = (kin.foot_positions_body(q + dq) - kin.foot_positions_body(q - dq)) / (2 * eps)
+            np.testing.assert_allclose(J[leg][:, j], fd[leg], atol=1e-8)
+            # A leg's joints move only that leg's foot.
+            others = np.delete(fd, leg, axis=0)
+            np.testing.assert_allclose(others, 0.0, atol=1e-12)
+
+
+def test_world_positions_apply_the_trunk_pose(kin: LegKinematics) -> None:
+    q = a1.NOMINAL_JOINT_ANGLES_RAD
+    yaw = 0.7
+    R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    p = np.array([1.0, -2.0, 0.3])
+    world = kin.foot_positions_world(q, p, R)
+    body = kin.foot_positions_body(q)
+    np.testing.assert_allclose(world, p + body @ R.T)
+
+
+def test_bad_joint_vector_is_rejected(kin: LegKinematics) -> None:
+    with pytest.raises(StepstoneError, match="q_joints"):
+        kin.foot_positions_body(np.zeros(11))
+    with pytest.raises(StepstoneError, match="q_joints"):
+        kin.foot_positions_body(np.full(12, np.nan))
