@@ -199,7 +199,7 @@ def step_lie_group_variational(
     tau_body: npt.ArrayLike,
     dt_s: float,
     *,
-    tol: float = 1e-15,
+    tol: float = 1e-13,
     max_iter: int = 30,
 ) -> RigidBodyState:
     """Implicit Lie group variational integrator (Lee, Leok & McClamroch 2005/2007).

@@ -75,7 +75,7 @@ def _coefficients(theta: float) -> tuple[float, float, float]:
     if theta < _SERIES_THRESHOLD:
         t2 = theta * theta
         a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-        b = 0.5 - t2 / 24.0
+        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
         c = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0
         return a, b, c
     s, co = math.sin(theta), math.cos(theta)

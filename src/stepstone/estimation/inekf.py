@@ -44,39 +44,50 @@ _NAV = 9  # rotation, velocity, position
 
 
 class _Layout:
-    """Constant matrices for a state with ``k`` feet (cached per k)."""
+    """Constant matrices and work buffers for a state with ``k`` feet (one per k)."""
 
     def __init__(self, k: int, cfg: InEKFConfig) -> None:
         self.k = k
-        self.nn = _NAV + 3 * k
-        self.n = self.nn + (6 if cfg.estimate_bias else 0)
-        q = np.zeros(self.n)  # the diagonal part of Ĝ Q Ĝ^T per second
+        self.nn = nn = _NAV + 3 * k
+        self.n = n = nn + (6 if cfg.estimate_bias else 0)
+        q = np.zeros(n)  # the diagonal part of Ĝ Q Ĝ^T per second
         q[3:6] = cfg.accel_noise_density**2
-        q[_NAV : self.nn] = cfg.foot_slip_noise_density**2
-        if cfg.estimate_bias:
-            q[self.nn : self.nn + 3] = cfg.gyro_bias_random_walk**2
-            q[self.nn + 3 :] = cfg.accel_bias_random_walk**2
-        self.q_diag = q
-        self.lam = np.zeros((self.nn, 3))
+        q[_NAV:nn] = cfg.foot_slip_noise_density**2
+        q[nn : nn + 3] = cfg.gyro_bias_random_walk**2
+        q[nn + 3 :] = cfg.accel_bias_random_walk**2
+        # Ĝ Q Ĝ^T = F F^T with F = [σ_g Λ | diag(sqrt q)]; Λ's feet rows change every step.
+        self.noise_factor = np.zeros((n, 3 + n))
+        self.noise_factor[:3, :3] = np.eye(3) * cfg.gyro_noise_density
+        self.noise_factor[:, 3:] = np.diag(np.sqrt(q))
+        self.lam = np.zeros((nn, 3))  # Λ = (I, hat(v), hat(p), hat(d_i)..)
         self.lam[:3] = np.eye(3)
-        h = np.zeros((3 * k, self.n))
+        self.bias_in = np.zeros((nn, 6))  # [Λ R | E_v R] = -B
+        h = np.zeros((3 * k, n))
         for j in range(k):
             h[3 * j : 3 * j + 3, 6:9] = -np.eye(3)
             h[3 * j : 3 * j + 3, _NAV + 3 * j : _NAV + 3 * j + 3] = np.eye(3)
         self.h = h
-        self.eye = np.eye(self.n)
-        self._phi_dt = -1.0
-        self._phi = self.eye
+        self.ht = np.ascontiguousarray(h.T)
+        self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
+        self.eye = np.eye(n)
+        self._dt = -1.0
+        self.phi = self.eye
+        self.t_neg = np.zeros((nn, nn))
 
-    def phi_nav(self, dt: float, g_hat: FloatArray) -> FloatArray:
-        """``exp(N dt)`` embedded in an identity of size n (cached for the last dt)."""
-        if dt != self._phi_dt:
-            phi = np.eye(self.n)
-            phi[3:6, 0:3] = g_hat * dt
-            phi[6:9, 0:3] = g_hat * (0.5 * dt * dt)
-            phi[6:9, 3:6] = np.eye(3) * dt
-            self._phi, self._phi_dt = phi, dt
-        return self._phi
+    def set_dt(self, dt: float, g_hat: FloatArray) -> None:
+        """Cache ``exp(N dt)`` (in an identity of size n) and ``-(I dt + N dt^2/2 + N^2 dt^3/6)``."""
+        if dt == self._dt:
+            return
+        i3 = np.eye(3)
+        phi = np.eye(self.n)
+        phi[3:6, 0:3] = g_hat * dt
+        phi[6:9, 0:3] = g_hat * (0.5 * dt * dt)
+        phi[6:9, 3:6] = i3 * dt
+        t = np.eye(self.nn) * dt
+        t[3:6, 0:3] = g_hat * (0.5 * dt * dt)
+        t[6:9, 0:3] = g_hat * (dt**3 / 6.0)
+        t[6:9, 3:6] = i3 * (0.5 * dt * dt)
+        self.phi, self.t_neg, self._dt = phi, -t, dt
 
 
 class InvariantEKF:
@@ -150,47 +161,41 @@ class InvariantEKF:
     def propagate(self, imu: ImuSample) -> None:
         """Integrate one IMU sample (held over ``imu.dt_s``) and grow the covariance."""
         dt = imu.dt_s
-        cfg = self._cfg
         lay = self._layouts[len(self._feet)]
+        lay.set_dt(dt, self._g_hat)
         nn = lay.nn
         r, c = self._R, self._C
-        w = imu.gyro_body - self._bg
-        a = imu.accel_body - self._ba
-        # Covariance first: A, Ĝ are evaluated at the estimate at the start of the step.
-        hats = hat_columns(c)  # hat(v), hat(p), hat(d_i)
+        # Covariance first: A and Ĝ are evaluated at the estimate at the start of the step.
         lam = lay.lam
-        lam[3:] = hats.reshape(-1, 3)
-        p_mat = self._P
-        p_mat[:nn, :nn] += (cfg.gyro_noise_density**2 * dt) * (lam @ lam.T)
-        p_mat.flat[:: lay.n + 1] += lay.q_diag * dt
-        phi = lay.phi_nav(dt, self._g_hat)
+        lam[3:] = hat_columns(c).reshape(-1, 3)  # hat(v), hat(p), hat(d_i)
+        f = lay.noise_factor
+        f[3:nn, :3] = lam[3:] * self._cfg.gyro_noise_density
+        m = self._P + (f @ f.T) * dt
+        phi = lay.phi
         if self._bias:
             phi = phi.copy()
-            h_r = hats @ r  # hat(v) R, hat(p) R, hat(d_i) R
-            g_r = self._g_hat @ r
-            dt2 = dt * dt
-            bg, ba = slice(nn, nn + 3), slice(nn + 3, nn + 6)
-            phi[0:3, bg] = r * -dt
-            phi[3:6, bg] = h_r[0] * -dt - g_r * (0.5 * dt2)
-            phi[3:6, ba] = r * -dt
-            phi[6:9, bg] = h_r[1] * -dt - h_r[0] * (0.5 * dt2) - g_r * (dt2 * dt / 6.0)
-            phi[6:9, ba] = r * (-0.5 * dt2)
-            phi[_NAV:nn, bg] = h_r[2:].reshape(-1, 3) * -dt
-        self._P = phi @ p_mat @ phi.T
+            b_in = lay.bias_in
+            b_in[:, :3] = lam @ r
+            b_in[3:6, 3:] = r
+            phi[:nn, nn:] = lay.t_neg @ b_in
+        self._P = phi @ m @ phi.T
         # Mean: exact integration of piecewise-constant readings.
-        g0, g1, g2 = gammas(w * dt)
-        ra = r @ (np.vstack((g1, g2)) @ a).reshape(2, 3).T  # R Γ1 a, R Γ2 a
-        v = c[:, 0]
-        c[:, 1] += v * dt + ra[:, 1] * (dt * dt) + self._g * (0.5 * dt * dt)
+        w = imu.gyro_body - self._bg
+        a = imu.accel_body - self._ba
+        gam = gammas(w * dt)
+        ra = r @ (gam[1:] @ a).T  # columns R Γ1 a, R Γ2 a
+        dt2 = dt * dt
+        c[:, 1] += c[:, 0] * dt + ra[:, 1] * dt2 + self._g * (0.5 * dt2)
         c[:, 0] += ra[:, 0] * dt + self._g * dt
-        self._R = r @ g0
+        self._R = r @ gam[0]
         self._t += dt
 
     def correct(self, legs: LegMeasurement) -> None:
         """Apply one kinematic reading: drop ended contacts, update, then add new contacts."""
-        contact = legs.contact
-        if any(not contact[leg] for leg in self._feet):
-            self._relayout(tuple(f for f in self._feet if contact[f]), legs)
+        contact = legs.contact.tolist()
+        feet = self._feet
+        if not all(contact[leg] for leg in feet):
+            self._relayout(tuple(leg for leg in feet if contact[leg]), legs)
         if self._feet:
             self._update(legs)
         new = tuple(leg for leg in range(N_LEGS) if contact[leg] and leg not in self._feet)
@@ -205,31 +210,27 @@ class InvariantEKF:
 
     def _update(self, legs: LegMeasurement) -> None:
         lay = self._layouts[len(self._feet)]
+        nn = lay.nn
         r, c, p_mat, h = self._R, self._C, self._P, lay.h
-        m3 = 3 * lay.k
-        z = (r @ legs.p_foot_body[self._feet_idx].T - c[:, 2:] + c[:, 1:2]).T.ravel()
-        pht = p_mat[:, 6:9]  # P H^T, using the structure of H: columns d_i minus p
-        pht = (p_mat[:, _NAV : lay.nn].reshape(lay.n, lay.k, 3) - pht[:, None, :]).reshape(
-            lay.n, m3
-        )
-        s_mat = h @ pht
+        s_body = legs.p_foot_body if lay.k == N_LEGS else legs.p_foot_body[self._feet_idx]
+        z = (r @ s_body.T + (c[:, 1:2] - c[:, 2:])).T.ravel()  # R s_i - (d_i - p), stacked
+        pht = p_mat @ lay.ht
         blocks = self._noise_blocks(legs, self._feet_idx)
-        n_mat = np.zeros((m3, m3))
         if blocks is None:
-            n_mat.flat[:: m3 + 1] = self._kin_var
+            n_mat = lay.kin_noise
         else:
+            n_mat = np.zeros((3 * lay.k, 3 * lay.k))
             for j in range(lay.k):
                 n_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = blocks[j]
-        s_mat += n_mat
-        gain = np.linalg.solve(s_mat, pht.T).T  # (n, 3K)
+        gain = pht @ np.linalg.inv(h @ pht + n_mat)  # (n, 3K)
         delta = gain @ z
-        g0, g1 = so3_exp_and_jacobian(delta[:3])
-        self._R = g0 @ r
-        self._C = g0 @ c + g1 @ delta[3 : lay.nn].reshape(-1, 3).T
+        ge = so3_exp_and_jacobian(delta[:3])
+        self._R = ge[0] @ r
+        self._C = ge[0] @ c + ge[1] @ delta[3:nn].reshape(-1, 3).T
         if self._bias:
-            self._bg = self._bg + delta[lay.nn : lay.nn + 3]
-            self._ba = self._ba + delta[lay.nn + 3 :]
-        ikh = lay.eye - gain @ h
+            self._bg = self._bg + delta[nn : nn + 3]
+            self._ba = self._ba + delta[nn + 3 :]
+        ikh = lay.eye - gain @ h  # Joseph form: stays PSD whatever the rounding
         p_new = ikh @ p_mat @ ikh.T + gain @ n_mat @ gain.T
         self._P = 0.5 * (p_new + p_new.T)
 

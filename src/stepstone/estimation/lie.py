@@ -70,32 +70,40 @@ def _coefficients(t: float) -> tuple[float, float, float, float]:
     return s / t, (1.0 - c) / t2, (t - s) / (t2 * t), (t2 + 2.0 * c - 2.0) / (2.0 * t2 * t2)
 
 
-def _norm3(w: FloatArray) -> float:
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    return math.sqrt(x * x + y * y + z * z)
-
-
 def so3_exp(phi: FloatArray) -> FloatArray:
     """Rotation matrix ``exp(hat(phi))`` (Rodrigues), ``phi`` a rotation vector in rad."""
-    a, b, _, _ = _coefficients(_norm3(phi))
-    k = hat(phi)
-    return _I3 + a * k + b * (k @ k)
+    return _gamma_stack(phi, 1)[0]
 
 
-def gammas(phi: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Hartley's ``(Γ0, Γ1, Γ2)`` of a rotation vector ``phi`` (see the module docstring)."""
-    a, b, c, d = _coefficients(_norm3(phi))
-    k = hat(phi)
-    k2 = k @ k
-    return _I3 + a * k + b * k2, _I3 + b * k + c * k2, 0.5 * _I3 + c * k + d * k2
+def _gamma_stack(phi: FloatArray, count: int) -> FloatArray:
+    """The first ``count`` of (Γ0, Γ1, Γ2) as a (count, 3, 3) array, in one matrix product.
+
+    Uses ``hat(phi)^2 = phi phi^T - t^2 I``, so ``Γ = (α - γ t^2) I + β hat(phi) + γ phi phi^T``.
+    """
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    t2 = x * x + y * y + z * z
+    a, b, c, d = _coefficients(math.sqrt(t2))
+    coef = np.array(
+        [[1.0 - b * t2, a, b], [1.0 - c * t2, b, c], [0.5 - d * t2, c, d]][:count], dtype=np.float64
+    )
+    basis = np.array(
+        [
+            [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            [0.0, -z, y, z, 0.0, -x, -y, x, 0.0],
+            [x * x, x * y, x * z, x * y, y * y, y * z, x * z, y * z, z * z],
+        ]
+    )
+    return (coef @ basis).reshape(count, 3, 3)
 
 
-def so3_exp_and_jacobian(phi: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``(Γ0(phi), Γ1(phi))``: the rotation and the left Jacobian of SO(3)."""
-    a, b, c, _ = _coefficients(_norm3(phi))
-    k = hat(phi)
-    k2 = k @ k
-    return _I3 + a * k + b * k2, _I3 + b * k + c * k2
+def gammas(phi: FloatArray) -> FloatArray:
+    """Hartley's ``(Γ0, Γ1, Γ2)`` of a rotation vector ``phi``, stacked as (3, 3, 3)."""
+    return _gamma_stack(phi, 3)
+
+
+def so3_exp_and_jacobian(phi: FloatArray) -> FloatArray:
+    """``(Γ0(phi), Γ1(phi))`` stacked as (2, 3, 3): the rotation and SO(3)'s left Jacobian."""
+    return _gamma_stack(phi, 2)
 
 
 def so3_log(r: FloatArray) -> FloatArray:

@@ -98,7 +98,12 @@ class World:
 
     # --- sensing -------------------------------------------------------------------
     def readings(self) -> SensorReadings:
-        """The A1's own sensors, from MuJoCo's sensor data."""
+        """The A1's own sensors, from MuJoCo's sensor data.
+
+        MuJoCo evaluates sensors before it integrates, so after ``step`` the IMU, encoder
+        velocity and touch values describe the start of the last physics step (one
+        physics step of latency, as a real sensor bus has); joint angles are current.
+        """
         s = self.data.sensordata
         gyro, acc = self._adr["gyro"], self._adr["accelerometer"]
         return SensorReadings(
