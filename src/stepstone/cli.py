@@ -16,6 +16,7 @@ app = typer.Typer(
 )
 
 Kind = Annotated[str, typer.Option("--terrain", "-t", help="aligned | staggered | random | flat")]
+KindOnly = Annotated[str, typer.Option("--kind", "-k", help="aligned | staggered | random | flat")]
 Seed = Annotated[int, typer.Option("--seed", "-s", help="terrain seed (same seed, same course)")]
 
 
@@ -66,7 +67,7 @@ def run(
 
 @app.command("terrain")
 def terrain_picture(
-    kind: Kind = "random",
+    kind: KindOnly = "random",
     seed: Seed = 0,
     out: Annotated[Path, typer.Option(help="PNG path")] = Path("terrain.png"),
     margin: Annotated[float, typer.Option(help="edge margin to outline, m")] = 0.05,
@@ -114,7 +115,10 @@ def view(
         return
     with mujoco.viewer.launch_passive(world.model, world.data) as viewer:
         result = run_trial(
-            world, ctrl, RunConfig(duration_s=duration, record=False), on_step=lambda w: viewer.sync()
+            world,
+            ctrl,
+            RunConfig(duration_s=duration, record=False),
+            on_step=lambda w: viewer.sync(),
         )
     typer.echo(f"{result.outcome.kind.value}: {result.outcome.reason}")
 

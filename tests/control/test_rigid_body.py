@@ -144,17 +144,18 @@ def test_paper_model_energy_drift_is_second_order_like_euler_but_bounded(dt: flo
     w, L = s.omega_body, A1_INERTIA @ s.omega_body
     e0 = rotational_kinetic_energy(params, s)
     predicted = 0.5 * dt**2 * float(np.cross(w, L) @ np.linalg.solve(A1_INERTIA, np.cross(w, L)))
-    for step in (step_variational, step_explicit_euler):
-        de = rotational_kinetic_energy(params, step(params, s, ZERO, ZERO, dt)) - e0
-        assert de == pytest.approx(predicted, rel=10 * dt * float(np.linalg.norm(w)))
+    de_euler = rotational_kinetic_energy(params, step_explicit_euler(params, s, ZERO, ZERO, dt))
+    assert de_euler - e0 == pytest.approx(predicted, rel=1e-9)  # exact for Euler
+    de_paper = rotational_kinetic_energy(params, step_variational(params, s, ZERO, ZERO, dt))
+    assert de_paper - e0 == pytest.approx(predicted, rel=dt * float(np.linalg.norm(w)))
     energy, _ = _energy_and_momentum(step_variational, params, dt, 10_000)
     assert np.all(np.diff(energy) > -1e-12)  # never decreases
     bound = float(L @ L) / (2 * A1_INERTIA[0, 0]) / e0 - 1.0
     assert energy[-1] > 0.5 * bound  # it really drifts (≫ "a few %")
     assert energy.max() <= bound + 1e-9
-    n_euler = 3_000 if dt == 0.01 else 200
+    n_euler = 10_000 if dt == 0.01 else 400
     energy_euler, _ = _energy_and_momentum(step_explicit_euler, params, dt, n_euler)
-    assert energy_euler[-1] > 1.5 * bound  # Euler passes the bound the sphere imposes
+    assert energy_euler[-1] > 2.0 * bound  # Euler passes the bound the sphere imposes
 
 
 def test_lgvi_solves_the_implicit_equation_and_matches_paper_model_to_first_order() -> None:

@@ -35,9 +35,18 @@ URDF_RANGES = {
     "calf": (-2.69653369433, -0.916297857297),
 }
 # (ixx, iyy, izz, ixy, ixz, iyz) and CoM of two mirrored links, straight from the URDF.
-URDF_RL_HIP = ((0.003311, 0.000635, 3.1e-05), (0.000469246, 0.00080749, 0.000552929, 9.409e-06, 3.42e-07, -4.66e-07))
-URDF_FL_THIGH = ((-0.003237, -0.022327, -0.027326), (0.005529065, 0.005139339, 0.001367788, 4.825e-06, 0.000343869, 2.2448e-05))
-URDF_TRUNK = ((0.012731, 0.002186, 0.000515), (0.01683993, 0.056579028, 0.064713601, 8.3902e-05, 0.000597679, 2.5134e-05))
+URDF_RL_HIP = (
+    (0.003311, 0.000635, 3.1e-05),
+    (0.000469246, 0.00080749, 0.000552929, 9.409e-06, 3.42e-07, -4.66e-07),
+)
+URDF_FL_THIGH = (
+    (-0.003237, -0.022327, -0.027326),
+    (0.005529065, 0.005139339, 0.001367788, 4.825e-06, 0.000343869, 2.2448e-05),
+)
+URDF_TRUNK = (
+    (0.012731, 0.002186, 0.000515),
+    (0.01683993, 0.056579028, 0.064713601, 8.3902e-05, 0.000597679, 2.5134e-05),
+)
 
 
 @pytest.fixture(scope="module")
@@ -45,15 +54,17 @@ def model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(mjcf.robot_xml())
 
 
-def _full_inertia(ixx: float, iyy: float, izz: float, ixy: float, ixz: float, iyz: float) -> np.ndarray:
+def _full_inertia(
+    ixx: float, iyy: float, izz: float, ixy: float, ixz: float, iyz: float
+) -> np.ndarray:
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
 def _body_inertia_in_body_frame(model: mujoco.MjModel, name: str) -> tuple[np.ndarray, np.ndarray]:
     b = model.body(name)
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, b.iquat)
-    R = R.reshape(3, 3)
+    flat = np.zeros(9)
+    mujoco.mju_quat2Mat(flat, b.iquat)
+    R = flat.reshape(3, 3)
     return np.asarray(b.ipos), R @ np.diag(b.inertia) @ R.T
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -79,7 +82,7 @@ def test_trunk_past_the_goal_is_success() -> None:
     assert result.outcome.success
 
 
-def test_log_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_log_round_trip(tmp_path: Path) -> None:
     world = World(make_terrain(TerrainConfig(kind="flat", seed=0)))
     result = run_trial(world, StandingController(), RunConfig(duration_s=0.2, control_dt_s=0.004))
     assert result.log is not None and len(result.log) == 50
@@ -98,7 +101,7 @@ def test_log_round_trip(tmp_path) -> None:  # type: ignore[no-untyped-def]
         (lambda: StandingConfig(kp=-1.0), "kp"),
     ],
 )
-def test_bad_run_config_names_the_parameter(make, name: str) -> None:  # type: ignore[no-untyped-def]
+def test_bad_run_config_names_the_parameter(make: Callable[[], object], name: str) -> None:
     with pytest.raises(ConfigError, match=name):
         make()
 

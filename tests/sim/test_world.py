@@ -89,4 +89,11 @@ def test_bad_world_config_names_the_parameter(kwargs: dict, name: str) -> None:
 
 def test_nan_sensor_reading_is_rejected() -> None:
     with pytest.raises(SensorError, match="gyro_body"):
-        SensorReadings(0.0, np.array([np.nan, 0, 0]), np.zeros(3), np.zeros(12), np.zeros(12), np.zeros(4, bool))
+        SensorReadings(
+            0.0,
+            np.array([np.nan, 0, 0]),
+            np.zeros(3),
+            np.zeros(12),
+            np.zeros(12),
+            np.zeros(4, bool),
+        )

@@ -35,9 +35,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from stepstone.errors import ConfigError
+from scipy.linalg.lapack import dpotrf, dtrtrs
+
+from stepstone.errors import ConfigError, SensorError
 from stepstone.estimation.config import InEKFConfig
-from stepstone.estimation.lie import FloatArray, gammas, hat, hat_columns, so3_exp_and_jacobian
+from stepstone.estimation.lie import (
+    FloatArray,
+    hat,
+    hat_columns,
+    integration_factors,
+    so3_exp_and_jacobian,
+)
 from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
 
 _NAV = 9  # rotation, velocity, position
@@ -69,9 +77,9 @@ class _Layout:
         self.h = h
         self.ht = np.ascontiguousarray(h.T)
         self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
-        self.eye = np.eye(n)
+        self.rhs = np.zeros((3 * k, n + 1))  # [H P | z] for the triangular solve
         self._dt = -1.0
-        self.phi = self.eye
+        self.phi = np.eye(n)
         self.t_neg = np.zeros((nn, nn))
 
     def set_dt(self, dt: float, g_hat: FloatArray) -> None:
@@ -182,12 +190,11 @@ class InvariantEKF:
         # Mean: exact integration of piecewise-constant readings.
         w = imu.gyro_body - self._bg
         a = imu.accel_body - self._ba
-        gam = gammas(w * dt)
-        ra = r @ (gam[1:] @ a).T  # columns R Γ1 a, R Γ2 a
+        rg = r @ integration_factors(w * dt, a)  # [R Γ0 | R Γ1 a | R Γ2 a]
         dt2 = dt * dt
-        c[:, 1] += c[:, 0] * dt + ra[:, 1] * dt2 + self._g * (0.5 * dt2)
-        c[:, 0] += ra[:, 0] * dt + self._g * dt
-        self._R = r @ gam[0]
+        c[:, 1] += c[:, 0] * dt + rg[:, 4] * dt2 + self._g * (0.5 * dt2)
+        c[:, 0] += rg[:, 3] * dt + self._g * dt
+        self._R = rg[:, :3]
         self._t += dt
 
     def correct(self, legs: LegMeasurement) -> None:
@@ -214,24 +221,34 @@ class InvariantEKF:
         r, c, p_mat, h = self._R, self._C, self._P, lay.h
         s_body = legs.p_foot_body if lay.k == N_LEGS else legs.p_foot_body[self._feet_idx]
         z = (r @ s_body.T + (c[:, 1:2] - c[:, 2:])).T.ravel()  # R s_i - (d_i - p), stacked
-        pht = p_mat @ lay.ht
+        pht = p_mat @ lay.ht  # P H^T (n, 3K)
         blocks = self._noise_blocks(legs, self._feet_idx)
         if blocks is None:
-            n_mat = lay.kin_noise
+            s_mat = h @ pht + lay.kin_noise
         else:
-            n_mat = np.zeros((3 * lay.k, 3 * lay.k))
+            s_mat = h @ pht
             for j in range(lay.k):
-                n_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = blocks[j]
-        gain = pht @ np.linalg.inv(h @ pht + n_mat)  # (n, 3K)
-        delta = gain @ z
+                s_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] += blocks[j]
+        # S = L L^T; W = L^-1 H P, u = L^-1 z: then K z = W^T u and P+ = P - W^T W.
+        chol, info = dpotrf(s_mat, lower=1, clean=0)
+        if info != 0:
+            raise SensorError(
+                "innovation covariance is not positive definite: check cov_foot_body "
+                "(each block must be a valid covariance) and the filter's noise settings"
+            )
+        rhs = lay.rhs
+        rhs[:, :-1] = pht.T
+        rhs[:, -1] = z
+        sol, _ = dtrtrs(chol, rhs, lower=1)
+        w_mat = sol[:, :-1]
+        delta = w_mat.T @ sol[:, -1]
         ge = so3_exp_and_jacobian(delta[:3])
         self._R = ge[0] @ r
         self._C = ge[0] @ c + ge[1] @ delta[3:nn].reshape(-1, 3).T
         if self._bias:
             self._bg = self._bg + delta[nn : nn + 3]
             self._ba = self._ba + delta[nn + 3 :]
-        ikh = lay.eye - gain @ h  # Joseph form: stays PSD whatever the rounding
-        p_new = ikh @ p_mat @ ikh.T + gain @ n_mat @ gain.T
+        p_new = p_mat - w_mat.T @ w_mat
         self._P = 0.5 * (p_new + p_new.T)
 
     def _relayout(self, feet: tuple[int, ...], legs: LegMeasurement) -> None:

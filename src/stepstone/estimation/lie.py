@@ -106,6 +106,34 @@ def so3_exp_and_jacobian(phi: FloatArray) -> FloatArray:
     return _gamma_stack(phi, 2)
 
 
+def integration_factors(phi: FloatArray, a: FloatArray) -> FloatArray:
+    """``[Γ0(phi) | Γ1(phi) a | Γ2(phi) a]`` as a (3, 5) array, computed with Python floats.
+
+    This is the inner step of IMU propagation (``phi = w dt``, ``a`` the specific force);
+    scalar arithmetic here is faster than a handful of tiny numpy calls.
+    """
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    t2 = x * x + y * y + z * z
+    c0, c1, c2, c3 = _coefficients(math.sqrt(t2))
+    # Γ = α I + β hat(phi) + γ phi phi^T, with (α, β, γ) per Γ as in _gamma_stack.
+    al0, al1, al2 = 1.0 - c1 * t2, 1.0 - c2 * t2, 0.5 - c3 * t2
+    cx, cy, cz = y * az - z * ay, z * ax - x * az, x * ay - y * ax  # phi x a
+    pa = x * ax + y * ay + z * az
+    c0x, c0y, c0z = c0 * x, c0 * y, c0 * z
+    c1x, c1y, c1z = c1 * x, c1 * y, c1 * z
+    return np.array(
+        [
+            [al0 + c1x * x, c1x * y - c0z, c1x * z + c0y, al1 * ax + c1 * cx + c2 * pa * x,
+             al2 * ax + c2 * cx + c3 * pa * x],
+            [c1y * x + c0z, al0 + c1y * y, c1y * z - c0x, al1 * ay + c1 * cy + c2 * pa * y,
+             al2 * ay + c2 * cy + c3 * pa * y],
+            [c1z * x - c0y, c1z * y + c0x, al0 + c1z * z, al1 * az + c1 * cz + c2 * pa * z,
+             al2 * az + c2 * cz + c3 * pa * z],
+        ]
+    )
+
+
 def so3_log(r: FloatArray) -> FloatArray:
     """Rotation vector (rad, angle in [0, pi]) of a rotation matrix; inverse of ``so3_exp``."""
     cos_t = min(1.0, max(-1.0, 0.5 * (float(np.trace(r)) - 1.0)))

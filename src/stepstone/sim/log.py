@@ -54,7 +54,7 @@ class TrialLog:
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        np.savez_compressed(path, **self.arrays())
+        np.savez_compressed(path, allow_pickle=False, **self.arrays())
         return path
 
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from stepstone.robot import a1  # noqa: E402
+from stepstone.robot import a1
 
 
 def _roll_pitch_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -43,7 +43,7 @@ def plot_run(log: dict[str, np.ndarray], path: str | Path, title: str = "") -> P
     axes[3].axhline(a1.MOTOR_TORQUE_LIMIT_NM, color="k", ls=":", lw=0.8)
     axes[3].axhline(-a1.MOTOR_TORQUE_LIMIT_NM, color="k", ls=":", lw=0.8)
     contact = log["foot_contact_sensor"]
-    for leg, name in enumerate(a1.LEG_NAMES):
+    for leg in range(a1.N_LEGS):
         axes[4].fill_between(t, leg + 0.1, leg + 0.1 + 0.8 * contact[:, leg], step="post")
     axes[4].set_yticks(np.arange(4) + 0.5, a1.LEG_NAMES)
     axes[4].set_ylabel("foot contact")

@@ -38,9 +38,8 @@ class ScoringConfig:
 
 
 # Robot bodies whose touching the environment is a fall: the trunk, hips and thighs.
-_FALL_BODIES = ("trunk", "imu_link") + tuple(
-    f"{leg}_{part}" for leg in a1.LEG_NAMES for part in ("hip", "shoulder", "thigh")
-)
+_FALL_PARTS = ("hip", "shoulder", "thigh")
+_FALL_BODIES = ("trunk", "imu_link", *(f"{leg}_{p}" for leg in a1.LEG_NAMES for p in _FALL_PARTS))
 
 
 class TrialMonitor:
@@ -71,7 +70,9 @@ class TrialMonitor:
                 if bool(box.contains(p[None, :2])[0]):
                     surface = box.name
                     break
-            self.footsteps.append(Footstep(int(leg), self.world.t_s, tuple(map(float, p)), surface))
+            self.footsteps.append(
+                Footstep(int(leg), self.world.t_s, (float(p[0]), float(p[1]), float(p[2])), surface)
+            )
         self._was_in_contact = contact
 
     def check(self, truth: GroundTruth) -> tuple[OutcomeKind, str] | None:

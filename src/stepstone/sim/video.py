@@ -22,9 +22,7 @@ from stepstone.sim.world import World
 class VideoRecorder:
     """Renders ``world`` every 1/fps seconds of simulated time; ``close()`` writes the file."""
 
-    def __init__(
-        self, world: World, renderer: mujoco.Renderer, path: Path, fps: float
-    ) -> None:
+    def __init__(self, world: World, renderer: mujoco.Renderer, path: Path, fps: float) -> None:
         self.world = world
         self.path = path
         self.fps = fps
@@ -69,6 +67,8 @@ class VideoRecorder:
         if not self._frames:
             return None
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimwrite(self.path, self._frames, fps=self.fps, codec="libx264", quality=7)
+        with imageio.get_writer(self.path, fps=self.fps, codec="libx264", quality=7) as writer:
+            for frame in self._frames:
+                writer.append_data(frame)  # type: ignore[attr-defined]  # legacy-plugin API
         self._frames = []
         return self.path

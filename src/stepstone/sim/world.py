@@ -83,7 +83,8 @@ class World:
         return self.readings()
 
     def step(self, torques: FloatArray, n_substeps: int = 1) -> SensorReadings:
-        """Apply joint torques (N m, clipped to the motor limits) for ``n_substeps`` physics steps."""
+        """Apply joint torques (N m; MuJoCo clips them to the motor limits) for
+        ``n_substeps`` physics steps and return the sensor readings."""
         tau = np.asarray(torques, dtype=np.float64)
         if tau.shape != (a1.N_JOINTS,):
             raise SimulationError(f"torques must have shape (12,), got {tau.shape}")

@@ -1,0 +1,104 @@
+"""The ``stepstone`` command end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mujoco
+import pytest
+from typer.testing import CliRunner
+
+from stepstone.cli import app
+from stepstone.sim.log import LOG_FIELDS, load_log
+
+runner = CliRunner()
+
+
+def test_run_writes_its_files(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--terrain",
+            "staggered",
+            "--seed",
+            "2",
+            "--duration",
+            "0.5",
+            "--out",
+            str(out),
+            "--no-video",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    for name in ("config.json", "log.npz", "summary.json", "plots.png", "terrain.png"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"]["kind"] == "timeout"
+    config = json.loads((out / "config.json").read_text())
+    assert config["terrain"]["kind"] == "staggered" and config["terrain"]["seed"] == 2
+    log = load_log(out / "log.npz")
+    assert set(log) == set(LOG_FIELDS) and len(log["t_s"]) == 250
+
+
+def test_run_without_opengl_says_so_and_finishes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def no_gl(*args: object, **kwargs: object) -> None:
+        raise mujoco.FatalError("gladLoadGL error")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_gl)
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app, ["run", "--terrain", "flat", "--duration", "0.2", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("no video")]
+    assert len(lines) == 1 and "OpenGL" in lines[0]
+    assert not (out / "video.mp4").exists()
+    assert json.loads((out / "summary.json").read_text())["video"].startswith("no OpenGL")
+
+
+def test_run_writes_a_video_where_opengl_exists(tmp_path: Path) -> None:
+    try:
+        mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()
+    except Exception as exc:
+        pytest.skip(f"no OpenGL backend here: {exc}")
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app, ["run", "--terrain", "aligned", "--duration", "0.4", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    assert (out / "video.mp4").stat().st_size > 1000
+
+
+def test_terrain_picture(tmp_path: Path) -> None:
+    png = tmp_path / "course.png"
+    result = runner.invoke(app, ["terrain", "--kind", "random", "--seed", "4", "--out", str(png)])
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "--terrain", "lava", "--no-video"], "kind"),
+        (["run", "--controller", "teleport", "--no-video"], "controller"),
+        (["run", "--gap-min", "0.3", "--gap-max", "0.1", "--no-video"], "gap"),
+        (["terrain", "--seed", "-1"], "seed"),
+    ],
+)
+def test_bad_arguments_give_a_clear_error(tmp_path: Path, args: list[str], message: str) -> None:
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "error:" in result.output and message in result.output
+
+
+def test_view_without_a_display_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = runner.invoke(app, ["view"])
+    assert result.exit_code == 1
+    assert "no display" in result.output
