@@ -39,7 +39,7 @@ from stepstone.errors import ConfigError, SimulationError
 
 FloatArray = npt.NDArray[np.float64]
 
-GRAVITY_WORLD_M_S2: tuple[float, float, float] = (0.0, 0.0, 9.81)
+GRAVITY_WORLD_M_S2: tuple[float, float, float] = (0.0, 0.0, -9.81)
 
 
 def _frozen(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArray:
