@@ -172,7 +172,7 @@ def _lgvi_residual_and_jacobian(
 ) -> tuple[FloatArray, FloatArray]:
     """G(f) = vee(F J_d − J_d Fᵀ) with F = exp(f̂), J_d = ½ tr(I) 1 − I, and dG/df."""
     theta = float(np.linalg.norm(f))
-    a, b, _ = so3._coefficients(theta)
+    a, b, _ = so3.rodrigues_coefficients(theta)
     if theta < 1e-2:
         t2 = theta * theta
         da, db = -1.0 / 3.0 + t2 / 30.0, -1.0 / 12.0 + t2 / 180.0  # a'(θ)/θ, b'(θ)/θ

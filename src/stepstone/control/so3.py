@@ -70,7 +70,7 @@ def vee(M: npt.ArrayLike) -> FloatArray:
     return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
 
 
-def _coefficients(theta: float) -> tuple[float, float, float]:
+def rodrigues_coefficients(theta: float) -> tuple[float, float, float]:
     """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³), exact to rounding for all θ ≥ 0."""
     if theta < _SERIES_THRESHOLD:
         t2 = theta * theta
@@ -85,7 +85,7 @@ def _coefficients(theta: float) -> tuple[float, float, float]:
 def exp(phi: npt.ArrayLike) -> FloatArray:
     """Rotation matrix ``exp(φ̂)`` of the rotation vector φ (rad), by Rodrigues' formula."""
     p = _as_vec3("phi", phi)
-    a, b, _ = _coefficients(float(np.linalg.norm(p)))
+    a, b, _ = rodrigues_coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) + a * K + b * (K @ K)
 
@@ -120,7 +120,7 @@ def log(R: npt.ArrayLike) -> FloatArray:
 def right_jacobian(phi: npt.ArrayLike) -> FloatArray:
     """Right Jacobian ``J_r(φ)``: ``exp(φ + δ) = exp(φ) exp(J_r(φ) δ) + O(|δ|²)``."""
     p = _as_vec3("phi", phi)
-    _, b, c = _coefficients(float(np.linalg.norm(p)))
+    _, b, c = rodrigues_coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) - b * K + c * (K @ K)
 
@@ -128,7 +128,7 @@ def right_jacobian(phi: npt.ArrayLike) -> FloatArray:
 def left_jacobian(phi: npt.ArrayLike) -> FloatArray:
     """Left Jacobian ``J_l(φ) = J_r(−φ)``: ``exp(φ + δ) = exp(J_l(φ) δ) exp(φ) + O(|δ|²)``."""
     p = _as_vec3("phi", phi)
-    _, b, c = _coefficients(float(np.linalg.norm(p)))
+    _, b, c = rodrigues_coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) + b * K + c * (K @ K)
 

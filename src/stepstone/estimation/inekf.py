@@ -34,17 +34,16 @@ with the continuing ones, then adds the new ones.
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.linalg.lapack import dpotrf, dtrtrs
 
 from stepstone.errors import ConfigError, SensorError
 from stepstone.estimation.config import InEKFConfig
 from stepstone.estimation.lie import (
     FloatArray,
+    exp_and_jacobian_rows,
     hat,
     hat_columns,
-    integration_factors,
-    so3_exp_and_jacobian,
+    integration_matrix,
 )
 from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
 
@@ -63,10 +62,11 @@ class _Layout:
         q[_NAV:nn] = cfg.foot_slip_noise_density**2
         q[nn : nn + 3] = cfg.gyro_bias_random_walk**2
         q[nn + 3 :] = cfg.accel_bias_random_walk**2
-        # Ĝ Q Ĝ^T = F F^T with F = [σ_g Λ | diag(sqrt q)]; Λ's feet rows change every step.
+        self._q_sqrt = np.sqrt(q)
+        self._sigma_g = cfg.gyro_noise_density
+        # Ĝ Q Ĝ^T dt = F F^T, F = sqrt(dt) [σ_g Λ | diag(sqrt q)]; Λ's lower rows vary.
         self.noise_factor = np.zeros((n, 3 + n))
-        self.noise_factor[:3, :3] = np.eye(3) * cfg.gyro_noise_density
-        self.noise_factor[:, 3:] = np.diag(np.sqrt(q))
+        self.sigma_g_sqrt_dt = 0.0
         self.lam = np.zeros((nn, 3))  # Λ = (I, hat(v), hat(p), hat(d_i)..)
         self.lam[:3] = np.eye(3)
         self.bias_in = np.zeros((nn, 6))  # [Λ R | E_v R] = -B
@@ -78,28 +78,40 @@ class _Layout:
         self.ht = np.ascontiguousarray(h.T)
         self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
         self.rhs = np.zeros((3 * k, n + 1))  # [H P | z] for the triangular solve
+        self.lift = np.zeros((6, 5 + k))  # [[X], [0 | Δ]] for exp(δ) X
         self._dt = -1.0
         self.phi = np.eye(n)
         self.t_neg = np.zeros((nn, nn))
+        self.gravity_step = np.zeros((3, 5))
 
-    def set_dt(self, dt: float, g_hat: FloatArray) -> None:
-        """Cache ``exp(N dt)`` (in an identity of size n) and ``-(I dt + N dt^2/2 + N^2 dt^3/6)``."""
+    def set_dt(self, dt: float, g: FloatArray) -> None:
+        """Cache everything that depends on dt only: exp(N dt), the bias-block factor, F."""
         if dt == self._dt:
             return
-        i3 = np.eye(3)
+        i3, g_hat, dt2 = np.eye(3), hat(g), dt * dt
         phi = np.eye(self.n)
         phi[3:6, 0:3] = g_hat * dt
-        phi[6:9, 0:3] = g_hat * (0.5 * dt * dt)
+        phi[6:9, 0:3] = g_hat * (0.5 * dt2)
         phi[6:9, 3:6] = i3 * dt
-        t = np.eye(self.nn) * dt
-        t[3:6, 0:3] = g_hat * (0.5 * dt * dt)
-        t[6:9, 0:3] = g_hat * (dt**3 / 6.0)
-        t[6:9, 3:6] = i3 * (0.5 * dt * dt)
+        t = np.eye(self.nn) * dt  # I dt + N dt^2/2 + N^2 dt^3/6
+        t[3:6, 0:3] = g_hat * (0.5 * dt2)
+        t[6:9, 0:3] = g_hat * (dt2 * dt / 6.0)
+        t[6:9, 3:6] = i3 * (0.5 * dt2)
+        root = np.sqrt(dt)
+        self.sigma_g_sqrt_dt = self._sigma_g * root
+        self.noise_factor[:3, :3] = i3 * self.sigma_g_sqrt_dt
+        self.noise_factor[:, 3:] = np.diag(self._q_sqrt * root)
+        self.gravity_step[:, 3] = g * dt
+        self.gravity_step[:, 4] = g * (0.5 * dt2)
         self.phi, self.t_neg, self._dt = phi, -t, dt
 
 
 class InvariantEKF:
-    """Contact-aided right-invariant EKF; see the module docstring for the model."""
+    """Contact-aided right-invariant EKF; see the module docstring for the model.
+
+    With ``estimate_bias=False`` the biases stay at ``initial.bias_gyro/bias_accel`` (a known
+    calibration) and the state has no bias block.
+    """
 
     def __init__(self, config: InEKFConfig, initial: BaseEstimate) -> None:
         if not isinstance(config, InEKFConfig):
@@ -108,7 +120,7 @@ class InvariantEKF:
             raise ConfigError(f"initial must be a BaseEstimate, not {type(initial).__name__}")
         r = initial.R_world_body
         if np.abs(r.T @ r - np.eye(3)).max() > 1e-6 or np.linalg.det(r) <= 0.0:
-            raise ConfigError("initial.R_world_body is not a rotation: R^T R = I, det R = +1")
+            raise ConfigError("initial.R_world_body is not a rotation: need R^T R = I, det R = 1")
         cov = initial.covariance
         scale = max(1.0, float(np.abs(cov).max()))
         if np.abs(cov - cov.T).max() > 1e-9 * scale:
@@ -117,8 +129,8 @@ class InvariantEKF:
             raise ConfigError("initial.covariance has a negative eigenvalue: it must be PSD")
         self._cfg = config
         self._bias = config.estimate_bias
-        self._R = r.copy()
-        self._C = np.stack([initial.v_world, initial.p_world], axis=1)  # (3, 2 + K) columns
+        # X = [R | v p d_1 .. d_K], the top three rows of the SE_{2+K}(3) matrix.
+        self._X = np.column_stack([r, initial.v_world, initial.p_world])
         self._bg = initial.bias_gyro.copy()
         self._ba = initial.bias_accel.copy()
         self._t = initial.t_s
@@ -132,7 +144,6 @@ class InvariantEKF:
             b_var = [config.initial_gyro_bias_std**2] * 3 + [config.initial_accel_bias_std**2] * 3
             self._P[_NAV:, _NAV:] = np.diag(b_var)
         self._g = np.array([0.0, 0.0, -config.gravity_mps2])
-        self._g_hat = hat(self._g)
         self._kin_var = config.kinematic_noise_std_m**2
 
     @property
@@ -152,14 +163,14 @@ class InvariantEKF:
     @property
     def foot_positions_world(self) -> FloatArray:
         """Estimated world positions (K, 3) of the feet in the state, in state order."""
-        return np.array(self._C[:, 2:].T)
+        return np.array(self._X[:, 5:].T)
 
     def estimate(self) -> BaseEstimate:
         """The current base estimate and the (9, 9) covariance of its (R, v, p) error."""
         return BaseEstimate(
-            R_world_body=self._R,
-            v_world=self._C[:, 0],
-            p_world=self._C[:, 1],
+            R_world_body=self._X[:, :3],
+            v_world=self._X[:, 3],
+            p_world=self._X[:, 4],
             covariance=self._P[:_NAV, :_NAV],
             bias_gyro=self._bg,
             bias_accel=self._ba,
@@ -170,15 +181,16 @@ class InvariantEKF:
         """Integrate one IMU sample (held over ``imu.dt_s``) and grow the covariance."""
         dt = imu.dt_s
         lay = self._layouts[len(self._feet)]
-        lay.set_dt(dt, self._g_hat)
+        lay.set_dt(dt, self._g)
         nn = lay.nn
-        r, c = self._R, self._C
+        x = self._X
+        r = x[:, :3]
         # Covariance first: A and Ĝ are evaluated at the estimate at the start of the step.
         lam = lay.lam
-        lam[3:] = hat_columns(c).reshape(-1, 3)  # hat(v), hat(p), hat(d_i)
+        lam[3:] = hat_columns(x[:, 3:]).reshape(-1, 3)  # hat(v), hat(p), hat(d_i)
         f = lay.noise_factor
-        f[3:nn, :3] = lam[3:] * self._cfg.gyro_noise_density
-        m = self._P + (f @ f.T) * dt
+        f[3:nn, :3] = lam[3:] * lay.sigma_g_sqrt_dt
+        m = self._P + f @ f.T
         phi = lay.phi
         if self._bias:
             phi = phi.copy()
@@ -187,14 +199,10 @@ class InvariantEKF:
             b_in[3:6, 3:] = r
             phi[:nn, nn:] = lay.t_neg @ b_in
         self._P = phi @ m @ phi.T
-        # Mean: exact integration of piecewise-constant readings.
+        # Mean: exact integration of piecewise-constant readings, [R v p] U + gravity.
         w = imu.gyro_body - self._bg
-        a = imu.accel_body - self._ba
-        rg = r @ integration_factors(w * dt, a)  # [R Γ0 | R Γ1 a | R Γ2 a]
-        dt2 = dt * dt
-        c[:, 1] += c[:, 0] * dt + rg[:, 4] * dt2 + self._g * (0.5 * dt2)
-        c[:, 0] += rg[:, 3] * dt + self._g * dt
-        self._R = rg[:, :3]
+        u = integration_matrix(w * dt, imu.accel_body - self._ba, dt)
+        x[:, :5] = x[:, :5] @ u + lay.gravity_step
         self._t += dt
 
     def correct(self, legs: LegMeasurement) -> None:
@@ -213,20 +221,20 @@ class InvariantEKF:
         """World-frame kinematic covariances ``R Σ_i R^T`` (m, 3, 3), or None if isotropic."""
         if legs.cov_foot_body is None:
             return None
-        return np.asarray(self._R @ legs.cov_foot_body[feet_idx] @ self._R.T)
+        r = self._X[:, :3]
+        return np.asarray(r @ legs.cov_foot_body[feet_idx] @ r.T)
 
     def _update(self, legs: LegMeasurement) -> None:
         lay = self._layouts[len(self._feet)]
-        nn = lay.nn
-        r, c, p_mat, h = self._R, self._C, self._P, lay.h
+        nn, x, p_mat = lay.nn, self._X, self._P
         s_body = legs.p_foot_body if lay.k == N_LEGS else legs.p_foot_body[self._feet_idx]
-        z = (r @ s_body.T + (c[:, 1:2] - c[:, 2:])).T.ravel()  # R s_i - (d_i - p), stacked
+        z = (x[:, :3] @ s_body.T + (x[:, 4:5] - x[:, 5:])).T.ravel()  # R s_i - (d_i - p)
         pht = p_mat @ lay.ht  # P H^T (n, 3K)
         blocks = self._noise_blocks(legs, self._feet_idx)
         if blocks is None:
-            s_mat = h @ pht + lay.kin_noise
+            s_mat = lay.h @ pht + lay.kin_noise
         else:
-            s_mat = h @ pht
+            s_mat = lay.h @ pht
             for j in range(lay.k):
                 s_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] += blocks[j]
         # S = L L^T; W = L^-1 H P, u = L^-1 z: then K z = W^T u and P+ = P - W^T W.
@@ -242,9 +250,10 @@ class InvariantEKF:
         sol, _ = dtrtrs(chol, rhs, lower=1)
         w_mat = sol[:, :-1]
         delta = w_mat.T @ sol[:, -1]
-        ge = so3_exp_and_jacobian(delta[:3])
-        self._R = ge[0] @ r
-        self._C = ge[0] @ c + ge[1] @ delta[3:nn].reshape(-1, 3).T
+        lift = lay.lift  # X+ = exp(δ) X = Γ0 X + Γ1 [0 | Δ]
+        lift[:3] = x
+        lift[3:, 3:] = delta[3:nn].reshape(-1, 3).T
+        self._X = exp_and_jacobian_rows(delta[:3]) @ lift
         if self._bias:
             self._bg = self._bg + delta[nn : nn + 3]
             self._ba = self._ba + delta[nn + 3 :]
@@ -255,25 +264,25 @@ class InvariantEKF:
         """Change the feet in the state to ``feet`` (sorted); new feet start at p + R s."""
         old = {leg: j for j, leg in enumerate(self._feet)}
         nn_old = _NAV + 3 * len(self._feet)
-        src = list(range(_NAV))
-        cols = [0, 1]
+        src = list(range(_NAV))  # error row of the old state that each new row copies
+        cols = [0, 1, 2, 3, 4]  # column of the old X that each new column copies
         for leg in feet:
             j = old.get(leg)
             src += list(range(6, 9)) if j is None else list(range(_NAV + 3 * j, _NAV + 3 * j + 3))
-            cols.append(1 if j is None else 2 + j)
+            cols.append(4 if j is None else 5 + j)
         if self._bias:
             src += list(range(nn_old, nn_old + 6))
         idx = np.asarray(src, dtype=np.intp)
         p_mat = self._P[np.ix_(idx, idx)]
-        c = self._C[:, cols]
+        x = self._X[:, cols]
         new = [k for k, leg in enumerate(feet) if leg not in old]
         if new:
             legs_new = np.asarray([feet[k] for k in new], dtype=np.intp)
-            c[:, [2 + k for k in new]] += self._R @ legs.p_foot_body[legs_new].T
+            x[:, [5 + k for k in new]] += x[:, :3] @ legs.p_foot_body[legs_new].T
             blocks = self._noise_blocks(legs, legs_new)
             for i, k in enumerate(new):
                 blk = slice(_NAV + 3 * k, _NAV + 3 * k + 3)
                 p_mat[blk, blk] += np.eye(3) * self._kin_var if blocks is None else blocks[i]
-        self._P, self._C = p_mat, c
+        self._P, self._X = p_mat, x
         self._feet = feet
         self._feet_idx = np.asarray(feet, dtype=np.intp)

@@ -106,32 +106,51 @@ def so3_exp_and_jacobian(phi: FloatArray) -> FloatArray:
     return _gamma_stack(phi, 2)
 
 
-def integration_factors(phi: FloatArray, a: FloatArray) -> FloatArray:
-    """``[Γ0(phi) | Γ1(phi) a | Γ2(phi) a]`` as a (3, 5) array, computed with Python floats.
+def _gamma_entries(
+    x: float, y: float, z: float, alpha: float, beta: float, gamma: float
+) -> list[list[float]]:
+    """Rows of ``alpha I + beta hat(phi) + gamma phi phi^T`` for ``phi = (x, y, z)``."""
+    bx, by, bz = beta * x, beta * y, beta * z
+    gx, gy, gz = gamma * x, gamma * y, gamma * z
+    return [
+        [alpha + gx * x, gx * y - bz, gx * z + by],
+        [gy * x + bz, alpha + gy * y, gy * z - bx],
+        [gz * x - by, gz * y + bx, alpha + gz * z],
+    ]
 
-    This is the inner step of IMU propagation (``phi = w dt``, ``a`` the specific force);
-    scalar arithmetic here is faster than a handful of tiny numpy calls.
+
+def integration_matrix(phi: FloatArray, a: FloatArray, dt: float) -> FloatArray:
+    """The (5, 5) ``U`` with ``[R v p]+ = [R v p] U + [0, g dt, g dt^2 / 2]`` (IMU step).
+
+    ``U = [[Γ0(phi), Γ1(phi) a dt, Γ2(phi) a dt^2], [0, 1, dt], [0, 0, 1]]`` with
+    ``phi = w dt``; computed with Python floats (faster than many tiny numpy calls).
     """
     x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
     ax, ay, az = float(a[0]), float(a[1]), float(a[2])
     t2 = x * x + y * y + z * z
     c0, c1, c2, c3 = _coefficients(math.sqrt(t2))
-    # Γ = α I + β hat(phi) + γ phi phi^T, with (α, β, γ) per Γ as in _gamma_stack.
-    al0, al1, al2 = 1.0 - c1 * t2, 1.0 - c2 * t2, 0.5 - c3 * t2
-    cx, cy, cz = y * az - z * ay, z * ax - x * az, x * ay - y * ax  # phi x a
+    rows = _gamma_entries(x, y, z, 1.0 - c1 * t2, c0, c1)
+    # Γ1 a and Γ2 a: alpha a + beta (phi x a) + gamma phi (phi . a)
+    cx, cy, cz = y * az - z * ay, z * ax - x * az, x * ay - y * ax
     pa = x * ax + y * ay + z * az
-    c0x, c0y, c0z = c0 * x, c0 * y, c0 * z
-    c1x, c1y, c1z = c1 * x, c1 * y, c1 * z
-    return np.array(
-        [
-            [al0 + c1x * x, c1x * y - c0z, c1x * z + c0y, al1 * ax + c1 * cx + c2 * pa * x,
-             al2 * ax + c2 * cx + c3 * pa * x],
-            [c1y * x + c0z, al0 + c1y * y, c1y * z - c0x, al1 * ay + c1 * cy + c2 * pa * y,
-             al2 * ay + c2 * cy + c3 * pa * y],
-            [c1z * x - c0y, c1z * y + c0x, al0 + c1z * z, al1 * az + c1 * cz + c2 * pa * z,
-             al2 * az + c2 * cz + c3 * pa * z],
-        ]
-    )
+    a1, a2 = (1.0 - c2 * t2) * dt, (0.5 - c3 * t2) * dt * dt
+    b1, b2, g1, g2 = c1 * dt, c2 * dt * dt, c2 * pa * dt, c3 * pa * dt * dt
+    rows[0] += [a1 * ax + b1 * cx + g1 * x, a2 * ax + b2 * cx + g2 * x]
+    rows[1] += [a1 * ay + b1 * cy + g1 * y, a2 * ay + b2 * cy + g2 * y]
+    rows[2] += [a1 * az + b1 * cz + g1 * z, a2 * az + b2 * cz + g2 * z]
+    rows.append([0.0, 0.0, 0.0, 1.0, dt])
+    rows.append([0.0, 0.0, 0.0, 0.0, 1.0])
+    return np.array(rows)
+
+
+def exp_and_jacobian_rows(phi: FloatArray) -> FloatArray:
+    """``[Γ0(phi) | Γ1(phi)]`` as one (3, 6) array, computed with Python floats."""
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    t2 = x * x + y * y + z * z
+    c0, c1, c2, _ = _coefficients(math.sqrt(t2))
+    g0 = _gamma_entries(x, y, z, 1.0 - c1 * t2, c0, c1)
+    g1 = _gamma_entries(x, y, z, 1.0 - c2 * t2, c1, c2)
+    return np.array([g0[0] + g1[0], g0[1] + g1[1], g0[2] + g1[2]])
 
 
 def so3_log(r: FloatArray) -> FloatArray:

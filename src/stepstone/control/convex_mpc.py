@@ -1,0 +1,324 @@
+"""Jacobian-linearised convex MPC baseline (Di Carlo et al., IROS 2018; motion_imitation).
+
+State (12-d, gravity as an affine term): ``x = [Θ, p, ω, v]`` with Θ = (roll, pitch, yaw)
+ZYX Euler angles of R_world_body [rad], p the CoM position [m, world], ω the angular
+velocity [rad/s, *world* frame] and v the CoM velocity [m/s, world]. Input: the four
+ground-reaction forces f_i [N, world] (force on foot i). With the small roll/pitch
+approximation, the yaw-rotated world inertia ``I_w = R_z(ψ) I_body R_z(ψ)ᵀ`` and the
+gyroscopic term ω × I ω dropped, the continuous model is linear::
+
+    Θ̇ = R_z(ψ)ᵀ ω,   ṗ = v,   ω̇ = I_w⁻¹ Σ r_i × f_i,   v̇ = Σ f_i / m + g
+
+with moment arms ``r_i = p_foot_i − p`` (world). It is discretised by an exact zero-order
+hold: A_c² = 0, so ``exp(A_c Δt) = 1 + Δt A_c`` and ``B_d = (Δt 1 + ½ Δt² A_c) B_c`` — the
+matrix exponential of the augmented system in closed form (motion_imitation uses the
+same exponential; forward Euler would drop the ½ Δt² terms). The linearisation point of
+horizon step k (ψ_k in R_z and I_w, and p in r_i) is the measured state for k = 0 and the
+reference for k ≥ 1; the foot positions are ``problem.p_feet_world[k]``.
+
+QP (sparse form, states and forces both variables, so the pattern never changes)::
+
+    min Σ_{k=1}^{N} ‖x_k − x_ref,k‖²_{Q_k} + Σ_{k=0}^{N-1} Σ_i ‖f_{i,k}‖²_R
+    s.t. x_{k+1} = A_k x_k + B_k u_k + d,  friction pyramid and 0 ≤ f_z ≤ λ̄ per foot in
+         contact (qp_common), f = 0 in swing (``problem.contact``).
+
+Weights from :class:`MpcConfig` (GVMPC error order p, v, orientation, ω), mapped "where
+comparable": position → p, velocity → v, orientation (roll, pitch, yaw) → Θ, angular
+velocity → ω_world; Q_N = p_weights; R = r_weights[0:3] on every foot's force (the
+moment weights r_weights[3:6] have no counterpart). ``force_form`` and ``linearization``
+do not apply (forces at every step always). The QP is set up once; each cycle updates
+Ax/q/l/u in place and OSQP warm-starts from the previous solution.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import osqp
+import scipy.sparse as sp
+
+from stepstone.control import qp_common as qc
+from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution
+from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState
+from stepstone.errors import ConfigError
+
+FloatArray = npt.NDArray[np.float64]
+
+NX = 12  # [Θ, p, ω_world, v]
+NU = 12  # four feet × (fx, fy, fz)
+N_FEET = 4
+DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
+    "verbose": False,
+    "eps_abs": 1e-5,
+    "eps_rel": 1e-5,
+    "max_iter": 4000,
+    "polishing": True,
+    "warm_starting": True,
+}
+
+
+@functools.cache
+def a1_rigid_body_params() -> RigidBodyParams:
+    """The A1 as one rigid body: total mass and the *composite* inertia of all links about
+    the whole-body CoM, in the trunk frame [kg·m²], at the nominal stance
+    (``a1.NOMINAL_JOINT_ANGLES_RAD``), computed from the project's MuJoCo model.
+
+    About (0.143, 0.389, 0.421) kg·m² on the diagonal — the legs roughly double the trunk's
+    own inertia in pitch/yaw (motion_imitation uses a hand-tuned (0.14, 0.35, 0.35)). The
+    whole-body CoM sits about (−6, 1, −19) mm from the trunk origin at this stance.
+    """
+    import mujoco
+
+    from stepstone.robot import a1, mjcf
+
+    model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
+    data = mujoco.MjData(model)
+    trunk = model.body("trunk").id
+    data.qpos[:] = 0.0
+    data.qpos[3] = 1.0  # identity orientation: world axes = trunk axes
+    data.qpos[7:19] = a1.NOMINAL_JOINT_ANGLES_RAD
+    mujoco.mj_kinematics(model, data)
+    ids = [b for b in range(model.nbody) if model.body_rootid[b] == trunk]
+    masses = model.body_mass[ids]
+    mass = float(masses.sum())
+    com = (masses[:, None] * data.xipos[ids]).sum(axis=0) / mass
+    inertia = np.zeros((3, 3))
+    for b in ids:
+        R = data.ximat[b].reshape(3, 3)
+        d = data.xipos[b] - com
+        inertia += R @ np.diag(model.body_inertia[b]) @ R.T
+        inertia += model.body_mass[b] * (float(d @ d) * np.eye(3) - np.outer(d, d))
+    return RigidBodyParams(mass, 0.5 * (inertia + inertia.T))
+
+
+def euler_zyx(R_world_body: npt.ArrayLike) -> FloatArray:
+    """(roll, pitch, yaw) [rad] with R = R_z(yaw) R_y(pitch) R_x(roll); yaw in (−π, π]."""
+    R = np.asarray(R_world_body, dtype=np.float64)
+    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
+    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
+
+
+def rot_z(yaw_rad: npt.ArrayLike) -> FloatArray:
+    """R_z(ψ), shape yaw.shape + (3, 3)."""
+    y = np.asarray(yaw_rad, dtype=np.float64)
+    c, s, z, o = np.cos(y), np.sin(y), np.zeros_like(y), np.ones_like(y)
+    return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(*y.shape, 3, 3)
+
+
+def _hat(v: FloatArray) -> FloatArray:
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(*v.shape, 3)
+
+
+def state_vector(state: RigidBodyState, yaw_near_rad: float | None = None) -> FloatArray:
+    """x = [Θ, p_world, ω_world, v_world] (12,); yaw unwrapped to within π of yaw_near_rad."""
+    theta = euler_zyx(state.R_world_body)
+    if yaw_near_rad is not None:
+        theta[2] += 2.0 * math.pi * round((yaw_near_rad - theta[2]) / (2.0 * math.pi))
+    omega_world = state.R_world_body @ state.omega_body
+    return np.concatenate([theta, state.p_world, omega_world, state.v_world])
+
+
+def _blocks(
+    yaw: FloatArray, r_world: FloatArray, params: RigidBodyParams, dt: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-step ZOH blocks for yaws (N,) and moment arms (N, 4, 3): A_Θω = Δt R_zᵀ (N,3,3),
+    B_Θ = ½Δt² R_zᵀ I_w⁻¹ r̂ and B_ω = Δt I_w⁻¹ r̂ (N, 4, 3, 3)."""
+    Rz = rot_z(yaw)
+    RzT = np.swapaxes(Rz, -1, -2)
+    Iw_inv = Rz @ params.inertia_inv_body @ RzT
+    M = Iw_inv[:, None] @ _hat(r_world)
+    return dt * RzT, 0.5 * dt * dt * RzT[:, None] @ M, dt * M
+
+
+def discrete_model(
+    yaw_rad: float, r_feet_world: npt.ArrayLike, params: RigidBodyParams, dt_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(A_d (12,12), B_d (12,12), d (12,)) with x⁺ = A_d x + B_d u + d for one step at yaw ψ
+    and moment arms r_i = p_foot_i − p (4, 3) [m, world]; u stacks the 4 world forces."""
+    r = np.asarray(r_feet_world, dtype=np.float64).reshape(1, N_FEET, 3)
+    a_tw, b_t, b_w = _blocks(np.array([float(yaw_rad)]), r, params, float(dt_s))
+    dt, m, g = float(dt_s), params.mass_kg, params.gravity_world
+    A = np.eye(NX)
+    A[0:3, 6:9] = a_tw[0]
+    A[3:6, 9:12] = dt * np.eye(3)
+    B = np.zeros((NX, NU))
+    for i in range(N_FEET):
+        c = slice(3 * i, 3 * i + 3)
+        B[0:3, c], B[6:9, c] = b_t[0, i], b_w[0, i]
+        B[3:6, c], B[9:12, c] = 0.5 * dt * dt / m * np.eye(3), dt / m * np.eye(3)
+    d = np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
+    return A, B, d
+
+
+def _weights(w: Sequence[float]) -> FloatArray:
+    """GVMPC order (p, v, orientation, ω) → convex state order (Θ, p, ω, v)."""
+    a = np.asarray(w, dtype=np.float64)
+    return np.concatenate([a[6:9], a[0:3], a[9:12], a[3:6]])
+
+
+def _span(slices: list[slice]) -> slice:
+    """One slice covering consecutively reserved builder slices."""
+    return slice(slices[0].start, slices[-1].stop) if slices else slice(0, 0)
+
+
+def _to_gvmpc_order(e: FloatArray) -> FloatArray:
+    return np.concatenate([e[..., 3:6], e[..., 9:12], e[..., 0:3], e[..., 6:9]], axis=-1)
+
+
+class ConvexMpc:
+    """The convex baseline; satisfies :class:`~stepstone.control.mpc_types.StanceMpc`.
+
+    ``osqp_settings`` override :data:`DEFAULT_OSQP_SETTINGS`. On a failed QP (status other
+    than "solved", non-finite data or result, solver exception) it returns the last good
+    forces if the first-step contact pattern is unchanged and at most ``last_good_max_age``
+    fallbacks have happened in a row, else :func:`~qp_common.static_force_distribution`;
+    either way ``fallback_count`` grows and ``last_failure`` says why.
+    """
+
+    def __init__(
+        self,
+        config: MpcConfig,
+        params: RigidBodyParams,
+        *,
+        osqp_settings: Mapping[str, Any] | None = None,
+        last_good_max_age: int = 10,
+    ) -> None:
+        if not isinstance(config, MpcConfig) or not isinstance(params, RigidBodyParams):
+            raise ConfigError("ConvexMpc needs an MpcConfig and a RigidBodyParams")
+        if not (isinstance(last_good_max_age, int) and last_good_max_age >= 0):
+            raise ConfigError(f"last_good_max_age={last_good_max_age!r}: allowed int >= 0")
+        self.config, self.params = config, params
+        self.last_good_max_age = last_good_max_age
+        self.last_failure: str | None = None
+        self.last_force_plan: FloatArray | None = None  # (N, 4, 3) raw QP forces [N, world]
+        self._fallbacks = 0
+        self._age = 0
+        self._last_good: tuple[FloatArray, FloatArray] | None = None  # (forces, contact0)
+        self._needs_reset = False
+        self._setup(dict(DEFAULT_OSQP_SETTINGS, **(osqp_settings or {})))
+
+    @property
+    def fallback_count(self) -> int:
+        return self._fallbacks
+
+    def _setup(self, settings: dict[str, Any]) -> None:
+        N, cfg, dt, m = self.config.horizon, self.config, self.config.dt_s, self.params.mass_kg
+        nxs, n_eq = NX * N, NX * N
+        self._nz, self._ux = 2 * nxs, nxs
+        b = qc.SparseBuilder()
+        fixed: list[tuple[slice, float | FloatArray]] = [(b.diag(0, 0, nxs), 1.0)]
+        for k in range(1, N):
+            fixed += [(b.diag(NX * k, NX * (k - 1), NX), -1.0)]
+            fixed += [(b.diag(NX * k + 3, NX * (k - 1) + 9, 3), -dt)]
+        a_tw = [b.dense(NX * k, NX * (k - 1) + 6, 3, 3) for k in range(1, N)]
+        ucol = [[nxs + NU * k + 3 * i for i in range(N_FEET)] for k in range(N)]
+        b_t = [b.dense(NX * k, c, 3, 3) for k in range(N) for c in ucol[k]]
+        b_w = [b.dense(NX * k + 6, c, 3, 3) for k in range(N) for c in ucol[k]]
+        C = qc.friction_pyramid_rows(cfg.friction_mu)
+        for k in range(N):
+            for i, c in enumerate(ucol[k]):
+                fixed += [(b.diag(NX * k + 3, c, 3), -0.5 * dt * dt / m)]
+                fixed += [(b.diag(NX * k + 9, c, 3), -dt / m)]
+                row = n_eq + qc.PYRAMID_ROWS * (N_FEET * k + i)
+                fixed += [(b.dense(row, c, qc.PYRAMID_ROWS, 3), C.ravel())]
+        n_rows = n_eq + qc.PYRAMID_ROWS * N_FEET * N
+        self._pattern = b.finalize((n_rows, self._nz))
+        self._vals = np.zeros(b.nnz)
+        for s, v in fixed:
+            self._vals[s] = v
+        self._s_atw, self._s_bt, self._s_bw = _span(a_tw), _span(b_t), _span(b_w)
+        g = self.params.gravity_world
+        d = np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
+        self._l = np.zeros(n_rows)
+        self._l[:n_eq] = np.tile(d, N)
+        self._u = self._l.copy()
+        self._d = d
+        w = [_weights(cfg.q_weights)] * (N - 1) + [_weights(cfg.p_weights or cfg.q_weights)]
+        self._w = np.stack(w)  # (N, 12) state weights of x_1..x_N
+        r = np.tile(np.asarray(cfg.r_weights[0:3], dtype=np.float64), N_FEET * N)
+        P = sp.diags(np.concatenate([self._w.ravel(), r])).tocsc()
+        self._solver = osqp.OSQP()
+        try:
+            self._solver.setup(
+                P, np.zeros(self._nz), self._pattern.matrix(self._vals), self._l, self._u,
+                **settings,
+            )  # fmt: skip
+        except (AttributeError, TypeError, ValueError, AssertionError, osqp.OSQPException) as e:
+            raise ConfigError(f"OSQP rejected the settings {settings!r}: {e}") from e
+
+    def solve(self, problem: MpcProblem) -> MpcSolution:
+        """Forces for the feet now (see module docstring); never raises on a bad QP."""
+        t0 = time.perf_counter()
+        N, dt = self.config.horizon, self.config.dt_s
+        if problem.horizon != N:
+            raise ConfigError(f"problem horizon {problem.horizon} != config horizon {N}")
+        x0 = state_vector(problem.state)
+        x_ref = np.stack([state_vector(s) for s in problem.reference])
+        x_ref[:, 2] = np.unwrap(np.concatenate([[x0[2]], x_ref[:, 2]]))[1:]
+        yaw = np.concatenate([[x0[2]], x_ref[1:N, 2]])
+        p_lin = np.concatenate([x0[None, 3:6], x_ref[1:N, 3:6]])
+        a_tw, b_t, b_w = _blocks(yaw, problem.p_feet_world - p_lin[:, None], self.params, dt)
+        self._vals[self._s_atw] = -a_tw[1:].ravel()
+        self._vals[self._s_bt] = -b_t.ravel()
+        self._vals[self._s_bw] = -b_w.ravel()
+        ax = self._pattern.data(self._vals)
+        rhs0 = x0 + self._d
+        rhs0[0:3] += a_tw[0] @ x0[6:9]
+        rhs0[3:6] += dt * x0[9:12]
+        self._l[:NX] = self._u[:NX] = rhs0
+        lo, hi = qc.friction_pyramid_bounds(problem.contact, self.config.max_normal_force_n)
+        self._l[NX * N :], self._u[NX * N :] = lo.ravel(), hi.ravel()
+        q = np.zeros(self._nz)
+        q[: self._ux] = -(self._w * x_ref[1:]).ravel()
+        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(q)) and np.all(np.isfinite(rhs0))):
+            return self._fallback(problem, "non-finite QP data", t0, 0.0)
+        try:
+            if self._needs_reset:
+                self._solver.warm_start(x=np.zeros(self._nz), y=np.zeros(self._l.size))
+            self._solver.update(q=q, l=self._l.copy(), u=self._u.copy(), Ax=ax)
+            ts = time.perf_counter()
+            res = self._solver.solve()
+            t_solve = time.perf_counter() - ts
+        except (ValueError, RuntimeError, osqp.OSQPException) as e:
+            return self._fallback(problem, f"OSQP raised {e!r}", t0, 0.0)
+        status = str(res.info.status)
+        z = np.asarray(res.x, dtype=np.float64)
+        if status != "solved" or z.shape != (self._nz,) or not np.all(np.isfinite(z)):
+            return self._fallback(problem, f"OSQP status {status!r}", t0, t_solve)
+        plan = z[self._ux :].reshape(N, N_FEET, 3)
+        forces = plan[0].copy()
+        forces[~problem.contact[0]] = 0.0
+        self.last_force_plan = plan.copy()
+        self._last_good, self._age, self._needs_reset = (forces, problem.contact[0].copy()), 0, False
+        x_pred = np.concatenate([x0[None], z[: self._ux].reshape(N, NX)])
+        predicted = _to_gvmpc_order(x_pred - x_ref)
+        return MpcSolution(
+            forces, status, t_solve, time.perf_counter() - t0, None, predicted
+        )
+
+    def _fallback(self, problem: MpcProblem, reason: str, t0: float, t_solve: float) -> MpcSolution:
+        self._fallbacks += 1
+        self.last_failure = reason
+        self._needs_reset = True
+        contact0 = problem.contact[0]
+        last = self._last_good
+        if last is not None and np.array_equal(last[1], contact0) and (
+            self._age < self.last_good_max_age
+        ):
+            self._age += 1
+            forces, name = last[0].copy(), "last_good"
+        else:
+            p = self.params
+            forces = qc.static_force_distribution(
+                p.mass_kg, p.gravity_world, contact0, self.config.max_normal_force_n
+            )
+            name = "static"
+        return MpcSolution(forces, name, t_solve, time.perf_counter() - t0, name, None)

@@ -1,0 +1,187 @@
+"""Swing-leg control: a Bézier foot trajectory and the paper's task-space PD.
+
+Agrawal et al. (ICRA 2022, "Swing leg control") track a Bézier foot trajectory that
+starts at the true foot position at lift-off and ends at the planned foothold, with
+
+    τ_sw = J_swᵀ ( −K_p (p − p_d) − K_d (ṗ − ṗ_d) ),
+
+where p, ṗ are the foot position and velocity and J_sw the foot Jacobian, all in the
+*trunk* frame (x forward, y left, z up; J from :class:`stepstone.robot.kinematics.LegKinematics`,
+so ṗ = J(q) q̇ for this leg's three joints).  A trajectory planned in the world is
+brought into the trunk frame by :func:`world_to_body_target`:
+
+    p_body = Rᵀ (p_w − p_base),   v_body = Rᵀ (v_w − v_base) − ω_body × p_body,
+
+with R = R_world_body, p_base / v_base the trunk origin's world position / velocity and
+ω_body the trunk angular velocity in the trunk frame.
+
+The curve (:class:`SwingTrajectory`) is one degree-5 Bézier in 3-D with control points
+
+    xy: P0, P0, P0, P1, P1, P1        (zero velocity and acceleration at both ends)
+    z:  z0, z0, a,  b,  z1, z1        (zero vertical velocity at both ends)
+
+where a, b are solved so that z(½) = z_apex and ż(½) = 0: the apex is reached exactly at
+mid-swing.  z_apex = max(z0, z1) + apex_height_m.  The phase s = t / duration runs 0 → 1;
+derivatives are returned with respect to *time* (m/s, m/s²).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from numpy.typing import NDArray
+
+from stepstone.errors import ConfigError, check_range
+
+FloatArray = NDArray[np.float64]
+
+_BINOM5 = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
+_BINOM4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+_BINOM3 = np.array([1.0, 3.0, 3.0, 1.0])
+
+
+def _vec3(name: str, value: npt.ArrayLike) -> FloatArray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} must be a finite (3,) vector, got {value!r}")
+    return arr
+
+
+def _bernstein(coeffs: FloatArray, s: float) -> FloatArray:
+    n = len(coeffs) - 1
+    i = np.arange(n + 1)
+    return np.asarray(coeffs * s**i * (1.0 - s) ** (n - i), dtype=np.float64)
+
+
+class SwingTrajectory:
+    """Foot path from ``p_start_world`` (lift-off) to ``p_end_world`` (touchdown).
+
+    apex_height_m: height of the apex above the higher end point, allowed [0, 0.3] m.
+    duration_s: swing time, allowed (0, 10] s.  Any frame works (the points' frame);
+    the name says world because the planner gives world footholds.
+    """
+
+    def __init__(
+        self,
+        p_start_world: npt.ArrayLike,
+        p_end_world: npt.ArrayLike,
+        apex_height_m: float,
+        duration_s: float,
+    ) -> None:
+        p0 = _vec3("p_start_world", p_start_world)
+        p1 = _vec3("p_end_world", p_end_world)
+        self.apex_height_m = check_range("apex_height_m", apex_height_m, 0.0, 0.3)
+        d = float(duration_s)
+        if not (math.isfinite(d) and 0.0 < d <= 10.0):
+            raise ConfigError(f"duration_s={duration_s!r} is out of range: allowed (0, 10] s")
+        self.duration_s = d
+        self.p_start = p0
+        self.p_end = p1
+        z0, z1 = p0[2], p1[2]
+        self.z_apex = max(z0, z1) + self.apex_height_m
+        # z(1/2) = (6 z0 + 10 a + 10 b + 6 z1) / 32 = z_apex;  z'(1/2) ∝ 2 (b - a) - 4 (z0 - z1) = 0.
+        total = (32.0 * self.z_apex - 6.0 * (z0 + z1)) / 10.0
+        diff = 2.0 * (z0 - z1)
+        a, b = 0.5 * (total - diff), 0.5 * (total + diff)
+        ctrl = np.array([p0, p0, p0, p1, p1, p1])
+        ctrl[:, 2] = (z0, z0, a, b, z1, z1)
+        self.control_points = ctrl  # (6, 3)
+        self._d1 = 5.0 * np.diff(ctrl, axis=0)  # (5, 3): control points of dB/ds
+        self._d2 = 4.0 * np.diff(self._d1, axis=0)  # (4, 3): of d²B/ds²
+
+    def position(self, s: float) -> FloatArray:
+        """Foot position at swing phase ``s`` (clamped to [0, 1]), m."""
+        s = min(max(float(s), 0.0), 1.0)
+        return _bernstein(_BINOM5, s) @ self.control_points
+
+    def velocity(self, s: float) -> FloatArray:
+        """d p / d t at swing phase ``s``, m/s (zero outside [0, 1])."""
+        s = float(s)
+        if not (0.0 <= s <= 1.0):
+            return np.zeros(3)
+        return (_bernstein(_BINOM4, s) @ self._d1) / self.duration_s
+
+    def acceleration(self, s: float) -> FloatArray:
+        """d² p / d t² at swing phase ``s``, m/s² (zero outside [0, 1])."""
+        s = float(s)
+        if not (0.0 <= s <= 1.0):
+            return np.zeros(3)
+        return (_bernstein(_BINOM3, s) @ self._d2) / self.duration_s**2
+
+    def at_time(self, t_in_swing_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(position, velocity, acceleration) at ``t_in_swing_s`` seconds after lift-off."""
+        s = float(t_in_swing_s) / self.duration_s
+        return self.position(s), self.velocity(s), self.acceleration(s)
+
+
+def _gains(name: str, value: npt.ArrayLike) -> FloatArray:
+    g = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
+    if not np.all(np.isfinite(g)) or np.any(g < 0.0):
+        raise ConfigError(f"{name} must be 3 finite non-negative gains, got {value!r}")
+    return g
+
+
+@dataclass(frozen=True)
+class SwingConfig:
+    """Swing settings: apex height (m, [0, 0.3]) and the diagonal task-space PD gains in the
+    trunk frame, kp (N/m, each [0, 5000]) and kd (N s/m, each [0, 200])."""
+
+    apex_height_m: float = 0.08
+    kp: tuple[float, float, float] = (700.0, 700.0, 700.0)
+    kd: tuple[float, float, float] = (20.0, 20.0, 20.0)
+
+    def __post_init__(self) -> None:
+        check_range("apex_height_m", self.apex_height_m, 0.0, 0.3)
+        for name, gains, hi in (("kp", self.kp, 5000.0), ("kd", self.kd, 200.0)):
+            if len(gains) != 3:
+                raise ConfigError(f"{name} must have 3 entries (x, y, z), got {gains!r}")
+            for axis, g in zip("xyz", gains, strict=True):
+                check_range(f"{name}[{axis}]", g, 0.0, hi)
+
+
+def swing_torques(
+    J_body: npt.ArrayLike,
+    p_foot_body: npt.ArrayLike,
+    v_foot_body: npt.ArrayLike,
+    p_des_body: npt.ArrayLike,
+    v_des_body: npt.ArrayLike,
+    kp: npt.ArrayLike,
+    kd: npt.ArrayLike,
+) -> FloatArray:
+    """(3,) joint torques of one swing leg: τ = Jᵀ(−K_p (p − p_d) − K_d (ṗ − ṗ_d)), N m.
+
+    J_body: (3, 3) foot Jacobian of the leg in the trunk frame; positions (m) and
+    velocities (m/s) in the trunk frame; kp, kd: scalars or (3,) diagonal gains.
+    """
+    J = np.asarray(J_body, dtype=np.float64)
+    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+        raise ConfigError(f"J_body must be a finite (3, 3) matrix, got shape {J.shape}")
+    e_p = _vec3("p_foot_body", p_foot_body) - _vec3("p_des_body", p_des_body)
+    e_v = _vec3("v_foot_body", v_foot_body) - _vec3("v_des_body", v_des_body)
+    force = -_gains("kp", kp) * e_p - _gains("kd", kd) * e_v
+    return np.asarray(J.T @ force, dtype=np.float64)
+
+
+def world_to_body_target(
+    p_des_world: npt.ArrayLike,
+    v_des_world: npt.ArrayLike,
+    p_base_world: npt.ArrayLike,
+    v_base_world: npt.ArrayLike,
+    R_world_body: npt.ArrayLike,
+    omega_body: npt.ArrayLike,
+) -> tuple[FloatArray, FloatArray]:
+    """A world-frame foot target (m, m/s) as seen from the moving trunk.
+
+    Returns ``(p_body, v_body)`` with p_body = Rᵀ(p_w − p_base) and
+    v_body = Rᵀ(v_w − v_base) − ω_body × p_body (the rate of change of p_body).
+    """
+    R = np.asarray(R_world_body, dtype=np.float64)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise ConfigError(f"R_world_body must be a finite (3, 3) matrix, got shape {R.shape}")
+    p_body = R.T @ (_vec3("p_des_world", p_des_world) - _vec3("p_base_world", p_base_world))
+    v_rel = R.T @ (_vec3("v_des_world", v_des_world) - _vec3("v_base_world", v_base_world))
+    v_body = v_rel - np.cross(_vec3("omega_body", omega_body), p_body)
+    return np.asarray(p_body, dtype=np.float64), np.asarray(v_body, dtype=np.float64)
