@@ -9,7 +9,7 @@ from stepstone.control import so3
 from stepstone.control.body_model import a1_single_body
 from stepstone.control.gvmpc import Gvmpc
 from stepstone.control.mpc_types import MpcConfig, MpcProblem
-from stepstone.control.rigid_body import RigidBodyState, step_variational
+from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState, step_variational
 from stepstone.errors import ConfigError
 
 N, DT = 10, 0.05
@@ -44,13 +44,15 @@ def _random_problem(rng: np.random.Generator) -> MpcProblem:
 
 
 @pytest.fixture(scope="module")
-def params():  # type: ignore[no-untyped-def]
+def params() -> RigidBodyParams:
     return a1_single_body().params
 
 
 @pytest.mark.parametrize("form", ["first", "all"])
 @pytest.mark.parametrize("linearization", ["exact", "paper"])
-def test_every_solution_satisfies_its_constraints(params, form: str, linearization: str) -> None:  # type: ignore[no-untyped-def]
+def test_every_solution_satisfies_its_constraints(
+    params: RigidBodyParams, form: str, linearization: str
+) -> None:
     cfg = MpcConfig(force_form=form, linearization=linearization, solver_eps=1e-5)
     mpc = Gvmpc(cfg, params)
     rng = np.random.default_rng(7)
@@ -69,7 +71,7 @@ def test_every_solution_satisfies_its_constraints(params, form: str, linearizati
 
 
 @pytest.mark.parametrize("form", ["first", "all"])
-def test_static_hover_splits_the_weight(params, form: str) -> None:  # type: ignore[no-untyped-def]
+def test_static_hover_splits_the_weight(params: RigidBodyParams, form: str) -> None:
     mpc = Gvmpc(MpcConfig(force_form=form, solver_eps=1e-6), params)
     com = np.array([0.0, 0.0, 0.27])
     ref = _hover(com)
@@ -83,7 +85,7 @@ def test_static_hover_splits_the_weight(params, form: str) -> None:  # type: ign
 
 
 @pytest.mark.parametrize("form", ["first", "all"])
-def test_it_stabilises_its_own_rigid_body_model(params, form: str) -> None:  # type: ignore[no-untyped-def]
+def test_it_stabilises_its_own_rigid_body_model(params: RigidBodyParams, form: str) -> None:
     # Closed loop on the nonlinear discrete model: start 15 deg off in roll and pitch,
     # 3 cm low, four feet planted; the MPC must bring the body back to the hover.
     mpc = Gvmpc(MpcConfig(force_form=form), params)
@@ -103,7 +105,7 @@ def test_it_stabilises_its_own_rigid_body_model(params, form: str) -> None:  # t
     assert mpc.fallback_count == 0
 
 
-def test_failed_solve_falls_back_and_counts(params) -> None:  # type: ignore[no-untyped-def]
+def test_failed_solve_falls_back_and_counts(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(3)
     problem = _random_problem(rng)
     starved = Gvmpc(MpcConfig(solver_max_iter=1), params)
@@ -116,7 +118,7 @@ def test_failed_solve_falls_back_and_counts(params) -> None:  # type: ignore[no-
     assert np.all(sol.forces_world[~contact] == 0.0)
 
 
-def test_last_good_solution_is_reused_when_the_contacts_match(params) -> None:  # type: ignore[no-untyped-def]
+def test_last_good_solution_is_reused_when_the_contacts_match(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(4)
     problem = _random_problem(rng)
     mpc = Gvmpc(MpcConfig(), params)
@@ -148,7 +150,7 @@ def test_bad_config_names_the_parameter(kwargs: dict, name: str) -> None:
         MpcConfig(**kwargs)
 
 
-def test_wrong_horizon_is_rejected(params) -> None:  # type: ignore[no-untyped-def]
+def test_wrong_horizon_is_rejected(params: RigidBodyParams) -> None:
     mpc = Gvmpc(MpcConfig(horizon=5), params)
     with pytest.raises(ConfigError, match="horizon"):
         mpc.solve(_random_problem(np.random.default_rng(0)))

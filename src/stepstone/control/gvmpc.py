@@ -245,6 +245,4 @@ class Gvmpc:
         self._fallbacks += 1
         if self._last_good is not None and np.array_equal(self._last_good[1], contact):
             return MpcSolution(self._last_good[0].copy(), status, t2 - t1, t2 - t0, "last_good")
-        return MpcSolution(
-            static_forces(self.params, contact), status, t2 - t1, t2 - t0, "static"
-        )
+        return MpcSolution(static_forces(self.params, contact), status, t2 - t1, t2 - t0, "static")
