@@ -1,0 +1,220 @@
+"""A trotting controller: gait schedule + stance MPC (GVMPC or convex) + Bézier swing legs.
+
+Each control step (the run loop's rate) it reads the trunk state (for now the ground
+truth, ``WorldConfig(oracle=True)``, until the estimator is wired in), the joint
+encoders, and:
+
+* every ``mpc_period_s``: builds the reference (the nominal velocity reference started
+  from the *desired* pose, which integrates the command, so speed and heading errors are
+  corrected rather than forgotten), the contact schedule and foot positions over the
+  horizon, and solves the stance MPC for ground-reaction forces;
+* stance legs: tau = -J^T R^T lambda (see :mod:`stepstone.control.stance`);
+* swing legs: a Bézier foot trajectory from the lift-off position to the Raibert
+  foothold (re-targeted each MPC cycle), tracked by the task-space PD of the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stepstone.control.body_model import a1_single_body
+from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc
+from stepstone.control.rigid_body import RigidBodyState
+from stepstone.control.stance import clip_torques, stance_torques
+from stepstone.control.swing import (
+    SwingConfig,
+    SwingTrajectory,
+    swing_torques,
+    world_to_body_target,
+)
+from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
+from stepstone.planning.nominal_reference import (
+    NominalReference,
+    ReferenceConfig,
+    VelocityCommand,
+    horizon_foot_positions,
+    rot_z,
+    yaw_of,
+)
+from stepstone.robot import a1
+from stepstone.robot.kinematics import LegKinematics
+from stepstone.sim.types import BaseState, FloatArray, SensorReadings
+
+MPC_KINDS = ("gvmpc", "convex")
+
+
+def make_mpc(kind: str, config: MpcConfig) -> StanceMpc:
+    """A stance MPC by name, with the A1's single-rigid-body model."""
+    check_choice("mpc", kind, MPC_KINDS)
+    params = a1_single_body().params
+    if kind == "gvmpc":
+        from stepstone.control.gvmpc import Gvmpc
+
+        return Gvmpc(config, params)
+    from stepstone.control.convex_mpc import ConvexMpc
+
+    return ConvexMpc(config, params)
+
+
+@dataclass(frozen=True)
+class TrotControllerConfig:
+    """Everything the trot controller needs; defaults trot in place at the nominal height."""
+
+    mpc: str = "gvmpc"
+    mpc_config: MpcConfig = field(default_factory=MpcConfig)
+    trot: TrotConfig = field(default_factory=TrotConfig)
+    swing: SwingConfig = field(default_factory=SwingConfig)
+    command: VelocityCommand = field(default_factory=VelocityCommand)
+    mpc_period_s: float = 0.01
+    raibert_gain_s: float = 0.03
+    max_pose_lead_m: float = 0.1  # the desired pose never runs further ahead than this
+    touchdown_depth_m: float = 0.01  # swing targets end this far below the ground: firm contact
+
+    def __post_init__(self) -> None:
+        check_choice("mpc", self.mpc, MPC_KINDS)
+        check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
+        check_range("max_pose_lead_m", self.max_pose_lead_m, 0.0, 1.0)
+
+
+class TrotController:
+    """Satisfies :class:`stepstone.sim.loop.Controller`."""
+
+    def __init__(self, config: TrotControllerConfig | None = None) -> None:
+        self.config = config or TrotControllerConfig()
+        cfg = self.config
+        self.name = f"trot-{cfg.mpc}"
+        self.mpc = make_mpc(cfg.mpc, cfg.mpc_config)
+        self.schedule = TrotSchedule(cfg.trot)
+        self.reference = NominalReference(
+            ReferenceConfig(
+                horizon=cfg.mpc_config.horizon,
+                dt_s=cfg.mpc_config.dt_s,
+                raibert_gain_s=cfg.raibert_gain_s,
+            )
+        )
+        self._kin = LegKinematics()
+        self._com_body = a1_single_body().com_offset_body_m
+        self._forces = np.zeros((4, 3))
+        self._swings: list[SwingTrajectory | None] = [None] * 4
+        self._targets = np.zeros((4, 3))
+        self._t0 = 0.0
+        self._next_mpc_s = 0.0
+        self._desired_xy = np.zeros(2)
+        self._desired_yaw = 0.0
+        self._last_t = 0.0
+        self.solve_times_s: list[float] = []
+        self.update_times_s: list[float] = []
+
+    # --- state ----------------------------------------------------------------------
+    def _com_state(self, readings: SensorReadings) -> RigidBodyState:
+        if readings.oracle is None:
+            raise ConfigError(
+                "the trot controller needs the trunk state: run with WorldConfig(oracle=True)"
+            )
+        base = readings.oracle.base
+        R = base.R_world_body
+        p_com = base.p_world + R @ self._com_body
+        v_com = base.v_world + R @ np.cross(base.omega_body, self._com_body)
+        return RigidBodyState(p_com, v_com, R, base.omega_body)
+
+    def reset(self, readings: SensorReadings) -> None:
+        state = self._com_state(readings)
+        self._t0 = readings.t_s
+        self._next_mpc_s = readings.t_s
+        self._last_t = readings.t_s
+        self._desired_xy = state.p_world[:2].copy()
+        self._desired_yaw = yaw_of(state.R_world_body)
+        self._swings = [None] * 4
+        self._forces = np.zeros((4, 3))
+
+    def _advance_desired_pose(self, t_s: float, state: RigidBodyState) -> RigidBodyState:
+        cmd, dt = self.config.command, t_s - self._last_t
+        self._last_t = t_s
+        v_world = rot_z(self._desired_yaw) @ np.array([cmd.vx_mps, cmd.vy_mps, 0.0])
+        self._desired_xy += dt * v_world[:2]
+        self._desired_yaw += dt * cmd.yaw_rate_radps
+        lead = self._desired_xy - state.p_world[:2]
+        dist = float(np.linalg.norm(lead))
+        if dist > self.config.max_pose_lead_m:
+            self._desired_xy = state.p_world[:2] + lead * (self.config.max_pose_lead_m / dist)
+        p = np.array([*self._desired_xy, state.p_world[2]])
+        return RigidBodyState(p, state.v_world, rot_z(self._desired_yaw), state.omega_body)
+
+    # --- one step -------------------------------------------------------------------
+    def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
+        cfg = self.config
+        state = self._com_state(readings)
+        assert readings.oracle is not None
+        base = readings.oracle.base
+        tau_s = t_s - self._t0
+        q, dq = readings.q_joints, readings.dq_joints
+        J = self._kin.foot_jacobians_body(q)
+        p_feet_body = self._kin.foot_positions_body(q)
+        p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
+        contact = self.schedule.contact_at(tau_s)
+        desired = self._advance_desired_pose(t_s, state)
+        footholds = self.reference.footholds(
+            tau_s, self.schedule, desired, cfg.command, a1.FOOT_RADIUS_M - cfg.touchdown_depth_m
+        )
+        if t_s + 1e-9 >= self._next_mpc_s:
+            self._next_mpc_s += cfg.mpc_period_s
+            self._solve_mpc(tau_s, state, desired, p_feet_world, footholds)
+        torques = stance_torques(J, base.R_world_body, self._forces, contact, clip=False)
+        for leg in map(int, np.flatnonzero(~contact)):
+            torques[3 * leg : 3 * leg + 3] = self._swing_leg(
+                leg, tau_s, J[leg], p_feet_body[leg], p_feet_world[leg], dq, footholds[leg], base
+            )
+        for leg in map(int, np.flatnonzero(contact)):
+            self._swings[leg] = None
+        return clip_torques(torques)[0]
+
+    def _solve_mpc(
+        self,
+        tau_s: float,
+        state: RigidBodyState,
+        desired: RigidBodyState,
+        p_feet_world: FloatArray,
+        footholds: FloatArray,
+    ) -> None:
+        mc = self.config.mpc_config
+        ref = self.reference.trajectory(desired, self.config.command)
+        contact_h = self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
+        feet_h = horizon_foot_positions(
+            self.schedule, tau_s, mc.horizon, mc.dt_s, p_feet_world, footholds
+        )
+        feet_h[..., 2] = 0.0  # forces act at the contact point (flat ground for now)
+        solution = self.mpc.solve(MpcProblem(state, ref, contact_h, feet_h))
+        self._forces = solution.forces_world
+        self.solve_times_s.append(solution.solve_time_s)
+        self.update_times_s.append(solution.update_time_s)
+
+    def _swing_leg(
+        self,
+        leg: int,
+        tau_s: float,
+        J_leg: FloatArray,
+        p_foot_body: FloatArray,
+        p_foot_world: FloatArray,
+        dq: FloatArray,
+        target_world: FloatArray,
+        base: BaseState,
+    ) -> FloatArray:
+        cfg = self.config.swing
+        duration = self.schedule.swing_duration_s
+        phase = self.schedule.swing_phase(tau_s, leg) or 0.0
+        swing = self._swings[leg]
+        if swing is None:
+            swing = SwingTrajectory(p_foot_world, target_world, cfg.apex_height_m, duration)
+            self._swings[leg] = swing
+        elif np.linalg.norm(swing.p_end - target_world) > 1e-3:
+            swing = SwingTrajectory(swing.p_start, target_world, cfg.apex_height_m, duration)
+            self._swings[leg] = swing
+        p_des_w, v_des_w, _ = swing.at_time(phase * duration)
+        p_des_b, v_des_b = world_to_body_target(
+            p_des_w, v_des_w, base.p_world, base.v_world, base.R_world_body, base.omega_body
+        )
+        v_foot_body = J_leg @ dq[3 * leg : 3 * leg + 3]
+        return swing_torques(J_leg, p_foot_body, v_foot_body, p_des_b, v_des_b, cfg.kp, cfg.kd)
