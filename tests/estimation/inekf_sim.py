@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 G_WORLD = np.array([0.0, 0.0, -9.81])
 # Nominal A1-like foot positions in the body frame, legs FR, FL, RR, RL.
 FEET_BODY = np.array(
@@ -32,9 +33,7 @@ class Truth:
     p: FloatArray
 
 
-def exact_step(
-    truth: Truth, omega_body: FloatArray, accel_body: FloatArray, dt: float
-) -> Truth:
+def exact_step(truth: Truth, omega_body: FloatArray, accel_body: FloatArray, dt: float) -> Truth:
     """Advance the truth over ``dt`` with the reading held constant."""
     s = 0.5 * dt * (_GL_X + 1.0)
     w = 0.5 * dt * _GL_W
@@ -62,7 +61,9 @@ def smooth_motion(t: float, wiggle: float = 1.0) -> tuple[FloatArray, FloatArray
     return omega, acc
 
 
-def true_imu(truth: Truth, t: float, dt: float, wiggle: float = 1.0) -> tuple[FloatArray, FloatArray]:
+def true_imu(
+    truth: Truth, t: float, dt: float, wiggle: float = 1.0
+) -> tuple[FloatArray, FloatArray]:
     """Noise-free gyro and specific-force readings for the step [t, t + dt].
 
     The specific force ``R^T (a_world - g)`` uses the rotation at the middle of the step,
@@ -73,7 +74,7 @@ def true_imu(truth: Truth, t: float, dt: float, wiggle: float = 1.0) -> tuple[Fl
     return omega, r_mid.T @ (acc - G_WORLD)
 
 
-def trot_contacts(t: float, period_s: float = 0.25, overlap_s: float = 0.02) -> FloatArray:
+def trot_contacts(t: float, period_s: float = 0.25, overlap_s: float = 0.02) -> BoolArray:
     """Trot contact flags: FR+RL, then FL+RR, each for ``period_s``; all four near a switch."""
     phase = t % (2.0 * period_s)
     first = phase < period_s
@@ -86,3 +87,44 @@ def trot_contacts(t: float, period_s: float = 0.25, overlap_s: float = 0.02) -> 
 def rotation_error(r_hat: FloatArray, r: FloatArray) -> float:
     """Angle (rad) of ``R_hat R^T``."""
     return float(np.linalg.norm(Rotation.from_matrix(r_hat @ r.T).as_rotvec()))
+
+
+@dataclass
+class Trajectory:
+    """A truth trajectory sampled at ``t[k] = k dt``; readings ``omega[k]``, ``accel[k]``
+    are held over [t[k], t[k+1]]."""
+
+    dt: float
+    R: FloatArray  # (n + 1, 3, 3)
+    v: FloatArray  # (n + 1, 3)
+    p: FloatArray  # (n + 1, 3)
+    omega: FloatArray  # (n, 3)
+    accel: FloatArray  # (n, 3)
+
+
+def simulate_truth(
+    duration_s: float, dt: float, wiggle: float = 1.0, v0: FloatArray | None = None
+) -> Trajectory:
+    """Integrate :func:`smooth_motion` from level at (0, 0, 0.28) m with velocity ``v0``."""
+    n = round(duration_s / dt)
+    v_init = np.array([0.5, 0.0, 0.0]) if v0 is None else np.asarray(v0, dtype=np.float64)
+    truth = Truth(np.eye(3), v_init, np.array([0.0, 0.0, 0.28]))
+    rs, vs, ps, ws, accs = [truth.R], [truth.v], [truth.p], [], []
+    for k in range(n):
+        w, a = true_imu(truth, k * dt, dt, wiggle)
+        truth = exact_step(truth, w, a, dt)
+        rs.append(truth.R)
+        vs.append(truth.v)
+        ps.append(truth.p)
+        ws.append(w)
+        accs.append(a)
+    return Trajectory(dt, np.array(rs), np.array(vs), np.array(ps), np.array(ws), np.array(accs))
+
+
+def state_matrix(r: FloatArray, v: FloatArray, p: FloatArray) -> FloatArray:
+    """SE_2(3) matrix [[R, v, p], [0, I]]."""
+    out = np.eye(5)
+    out[:3, :3] = r
+    out[:3, 3] = v
+    out[:3, 4] = p
+    return out

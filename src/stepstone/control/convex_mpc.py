@@ -16,9 +16,11 @@ same exponential; forward Euler would drop the ½ Δt² terms). The linearisatio
 horizon step k (ψ_k in R_z and I_w, and p in r_i) is the measured state for k = 0 and the
 reference for k ≥ 1; the foot positions are ``problem.p_feet_world[k]``.
 
-QP (sparse form, states and forces both variables, so the pattern never changes)::
+QP (sparse form: deviations δx_k = x_k − x_ref,k for k = 1..N and the forces at k = 0..N−1
+are the variables, so the pattern never changes; forces are scaled by the weight m·9.81 N
+inside the QP for conditioning)::
 
-    min Σ_{k=1}^{N} ‖x_k − x_ref,k‖²_{Q_k} + Σ_{k=0}^{N-1} Σ_i ‖f_{i,k}‖²_R
+    min Σ_{k=1}^{N} ‖δx_k‖²_{Q_k} + Σ_{k=0}^{N-1} Σ_i ‖f_{i,k}‖²_R
     s.t. x_{k+1} = A_k x_k + B_k u_k + d,  friction pyramid and 0 ≤ f_z ≤ λ̄ per foot in
          contact (qp_common), f = 0 in swing (``problem.contact``).
 
@@ -26,16 +28,18 @@ Weights from :class:`MpcConfig` (GVMPC error order p, v, orientation, ω), mappe
 comparable": position → p, velocity → v, orientation (roll, pitch, yaw) → Θ, angular
 velocity → ω_world; Q_N = p_weights; R = r_weights[0:3] on every foot's force (the
 moment weights r_weights[3:6] have no counterpart). ``force_form`` and ``linearization``
-do not apply (forces at every step always). The QP is set up once; each cycle updates
-Ax/q/l/u in place and OSQP warm-starts from the previous solution.
+do not apply (forces at every step always). The QP is set up once; each cycle writes the
+new A values (B_k, R_z(ψ_k)) and the bounds l/u in place (P and q = 0 never change) and
+OSQP warm-starts from the previous solution; a warm solve that does not reach "solved" is
+retried once from a cold start before the fallbacks of :class:`ConvexMpc` take over.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -53,48 +57,29 @@ FloatArray = npt.NDArray[np.float64]
 NX = 12  # [Θ, p, ω_world, v]
 NU = 12  # four feet × (fx, fy, fz)
 N_FEET = 4
-DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
-    "verbose": False,
-    "eps_abs": 1e-5,
-    "eps_rel": 1e-5,
-    "max_iter": 4000,
-    "polishing": True,
-    "warm_starting": True,
-}
+DEFAULT_OSQP_SETTINGS: Mapping[str, Any] = MappingProxyType(
+    {
+        "verbose": False,
+        "eps_abs": 1e-5,
+        "eps_rel": 1e-5,
+        "max_iter": 4000,
+        "check_termination": 10,  # OSQP checks every 25 iterations by default
+        "polishing": False,
+        "warm_starting": True,
+    }
+)
 
 
-@functools.cache
 def a1_rigid_body_params() -> RigidBodyParams:
-    """The A1 as one rigid body: total mass and the *composite* inertia of all links about
-    the whole-body CoM, in the trunk frame [kg·m²], at the nominal stance
-    (``a1.NOMINAL_JOINT_ANGLES_RAD``), computed from the project's MuJoCo model.
+    """The A1 as one rigid body (total mass, composite inertia about the whole-body CoM in
+    the trunk frame at the nominal stance): :func:`stepstone.control.body_model.a1_single_body`.
 
     About (0.143, 0.389, 0.421) kg·m² on the diagonal — the legs roughly double the trunk's
-    own inertia in pitch/yaw (motion_imitation uses a hand-tuned (0.14, 0.35, 0.35)). The
-    whole-body CoM sits about (−6, 1, −19) mm from the trunk origin at this stance.
+    own inertia in pitch/yaw (motion_imitation uses a hand-tuned (0.14, 0.35, 0.35)).
     """
-    import mujoco
+    from stepstone.control.body_model import a1_single_body
 
-    from stepstone.robot import a1, mjcf
-
-    model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
-    data = mujoco.MjData(model)
-    trunk = model.body("trunk").id
-    data.qpos[:] = 0.0
-    data.qpos[3] = 1.0  # identity orientation: world axes = trunk axes
-    data.qpos[7:19] = a1.NOMINAL_JOINT_ANGLES_RAD
-    mujoco.mj_kinematics(model, data)
-    ids = [b for b in range(model.nbody) if model.body_rootid[b] == trunk]
-    masses = model.body_mass[ids]
-    mass = float(masses.sum())
-    com = (masses[:, None] * data.xipos[ids]).sum(axis=0) / mass
-    inertia = np.zeros((3, 3))
-    for b in ids:
-        R = data.ximat[b].reshape(3, 3)
-        d = data.xipos[b] - com
-        inertia += R @ np.diag(model.body_inertia[b]) @ R.T
-        inertia += model.body_mass[b] * (float(d @ d) * np.eye(3) - np.outer(d, d))
-    return RigidBodyParams(mass, 0.5 * (inertia + inertia.T))
+    return a1_single_body().params
 
 
 def euler_zyx(R_world_body: npt.ArrayLike) -> FloatArray:
@@ -145,7 +130,7 @@ def discrete_model(
     and moment arms r_i = p_foot_i − p (4, 3) [m, world]; u stacks the 4 world forces."""
     r = np.asarray(r_feet_world, dtype=np.float64).reshape(1, N_FEET, 3)
     a_tw, b_t, b_w = _blocks(np.array([float(yaw_rad)]), r, params, float(dt_s))
-    dt, m, g = float(dt_s), params.mass_kg, params.gravity_world
+    dt, m = float(dt_s), params.mass_kg
     A = np.eye(NX)
     A[0:3, 6:9] = a_tw[0]
     A[3:6, 9:12] = dt * np.eye(3)
@@ -154,8 +139,13 @@ def discrete_model(
         c = slice(3 * i, 3 * i + 3)
         B[0:3, c], B[6:9, c] = b_t[0, i], b_w[0, i]
         B[3:6, c], B[9:12, c] = 0.5 * dt * dt / m * np.eye(3), dt / m * np.eye(3)
-    d = np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
-    return A, B, d
+    return A, B, _gravity_term(params, dt)
+
+
+def _gravity_term(params: RigidBodyParams, dt: float) -> FloatArray:
+    """d = (Δt 1 + ½Δt² A_c) [0, 0, 0, g]: the ZOH effect of gravity over one step (12,)."""
+    g = params.gravity_world
+    return np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
 
 
 def _weights(w: Sequence[float]) -> FloatArray:
@@ -170,6 +160,7 @@ def _span(slices: list[slice]) -> slice:
 
 
 def _to_gvmpc_order(e: FloatArray) -> FloatArray:
+    """Convex order (Θ, p, ω, v) → GVMPC error order (p, v, Θ, ω) on the last axis."""
     return np.concatenate([e[..., 3:6], e[..., 9:12], e[..., 0:3], e[..., 6:9]], axis=-1)
 
 
@@ -180,7 +171,10 @@ class ConvexMpc:
     than "solved", non-finite data or result, solver exception) it returns the last good
     forces if the first-step contact pattern is unchanged and at most ``last_good_max_age``
     fallbacks have happened in a row, else :func:`~qp_common.static_force_distribution`;
-    either way ``fallback_count`` grows and ``last_failure`` says why.
+    either way ``fallback_count`` grows and ``last_failure`` says why. A solution's
+    ``predicted`` is (N+1, 12): x_k − x_ref,k in the GVMPC order (p [m], v [m/s] world;
+    Θ [rad] Euler; ω [rad/s] *world*); ``last_force_plan`` the (N, 4, 3) QP forces [N, world]
+    of the last successful solve (None after a fallback).
     """
 
     def __init__(
@@ -202,7 +196,7 @@ class ConvexMpc:
         self._fallbacks = 0
         self._age = 0
         self._last_good: tuple[FloatArray, FloatArray] | None = None  # (forces, contact0)
-        self._needs_reset = False
+        self._needs_reset = True  # cold start (zeros, initial rho) on the next solve
         self._setup(dict(DEFAULT_OSQP_SETTINGS, **(osqp_settings or {})))
 
     @property
@@ -213,6 +207,7 @@ class ConvexMpc:
         N, cfg, dt, m = self.config.horizon, self.config, self.config.dt_s, self.params.mass_kg
         nxs, n_eq = NX * N, NX * N
         self._nz, self._ux = 2 * nxs, nxs
+        fs = self._fs = m * 9.81  # force variables are in units of the weight, for conditioning
         b = qc.SparseBuilder()
         fixed: list[tuple[slice, float | FloatArray]] = [(b.diag(0, 0, nxs), 1.0)]
         for k in range(1, N):
@@ -225,8 +220,8 @@ class ConvexMpc:
         C = qc.friction_pyramid_rows(cfg.friction_mu)
         for k in range(N):
             for i, c in enumerate(ucol[k]):
-                fixed += [(b.diag(NX * k + 3, c, 3), -0.5 * dt * dt / m)]
-                fixed += [(b.diag(NX * k + 9, c, 3), -dt / m)]
+                fixed += [(b.diag(NX * k + 3, c, 3), -0.5 * dt * dt * fs / m)]
+                fixed += [(b.diag(NX * k + 9, c, 3), -dt * fs / m)]
                 row = n_eq + qc.PYRAMID_ROWS * (N_FEET * k + i)
                 fixed += [(b.dense(row, c, qc.PYRAMID_ROWS, 3), C.ravel())]
         n_rows = n_eq + qc.PYRAMID_ROWS * N_FEET * N
@@ -235,83 +230,100 @@ class ConvexMpc:
         for s, v in fixed:
             self._vals[s] = v
         self._s_atw, self._s_bt, self._s_bw = _span(a_tw), _span(b_t), _span(b_w)
-        g = self.params.gravity_world
-        d = np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
-        self._l = np.zeros(n_rows)
-        self._l[:n_eq] = np.tile(d, N)
-        self._u = self._l.copy()
-        self._d = d
+        self._d = _gravity_term(self.params, dt)
+        self._l, self._u = np.zeros(n_rows), np.zeros(n_rows)  # rewritten every cycle
         w = [_weights(cfg.q_weights)] * (N - 1) + [_weights(cfg.p_weights or cfg.q_weights)]
         self._w = np.stack(w)  # (N, 12) state weights of x_1..x_N
-        r = np.tile(np.asarray(cfg.r_weights[0:3], dtype=np.float64), N_FEET * N)
+        r = np.tile(np.asarray(cfg.r_weights[0:3], dtype=np.float64) * fs**2, N_FEET * N)
         P = sp.diags(np.concatenate([self._w.ravel(), r])).tocsc()
         self._solver = osqp.OSQP()
+        self._rho0 = float(settings.get("rho", 0.1))  # OSQP's default initial rho
+        A = self._pattern.matrix(self._vals)
         try:
-            self._solver.setup(
-                P, np.zeros(self._nz), self._pattern.matrix(self._vals), self._l, self._u,
-                **settings,
-            )  # fmt: skip
+            self._solver.setup(P, np.zeros(self._nz), A, self._l, self._u, **settings)
         except (AttributeError, TypeError, ValueError, AssertionError, osqp.OSQPException) as e:
             raise ConfigError(f"OSQP rejected the settings {settings!r}: {e}") from e
+
+    def _write_data(self, problem: MpcProblem, x0: FloatArray, x_ref: FloatArray) -> FloatArray:
+        """Linearise about (x0, x_ref) and write the new l/u; return the new CSC data of A."""
+        N, dt = self.config.horizon, self.config.dt_s
+        yaw = np.concatenate([[x0[2]], x_ref[1:N, 2]])
+        p_lin = np.concatenate([x0[None, 3:6], x_ref[1:N, 3:6]])
+        a_tw, b_t, b_w = _blocks(yaw, problem.p_feet_world - p_lin[:, None], self.params, dt)
+        self._vals[self._s_atw] = -a_tw[1:].ravel()
+        self._vals[self._s_bt] = -self._fs * b_t.ravel()
+        self._vals[self._s_bw] = -self._fs * b_w.ravel()
+        # Deviation variables δx_k = x_k − x_ref,k: rows read δx_{k+1} − A_k δx_k − B_k u_k
+        # = A_k x̄_k + d − x_ref,{k+1}, with x̄_0 = x_0 (measured) and x̄_k = x_ref,k after.
+        x_bar = np.concatenate([x0[None], x_ref[1:N]])
+        rhs = x_bar + self._d - x_ref[1:]
+        rhs[:, 0:3] += np.einsum("kij,kj->ki", a_tw, x_bar[:, 6:9])
+        rhs[:, 3:6] += dt * x_bar[:, 9:12]
+        self._l[: NX * N] = self._u[: NX * N] = rhs.ravel()
+        f_max = self.config.max_normal_force_n / self._fs
+        lo, hi = qc.friction_pyramid_bounds(problem.contact, f_max)
+        self._l[NX * N :], self._u[NX * N :] = lo.ravel(), hi.ravel()
+        return self._pattern.data(self._vals)
 
     def solve(self, problem: MpcProblem) -> MpcSolution:
         """Forces for the feet now (see module docstring); never raises on a bad QP."""
         t0 = time.perf_counter()
-        N, dt = self.config.horizon, self.config.dt_s
+        N = self.config.horizon
         if problem.horizon != N:
             raise ConfigError(f"problem horizon {problem.horizon} != config horizon {N}")
         x0 = state_vector(problem.state)
         x_ref = np.stack([state_vector(s) for s in problem.reference])
         x_ref[:, 2] = np.unwrap(np.concatenate([[x0[2]], x_ref[:, 2]]))[1:]
-        yaw = np.concatenate([[x0[2]], x_ref[1:N, 2]])
-        p_lin = np.concatenate([x0[None, 3:6], x_ref[1:N, 3:6]])
-        a_tw, b_t, b_w = _blocks(yaw, problem.p_feet_world - p_lin[:, None], self.params, dt)
-        self._vals[self._s_atw] = -a_tw[1:].ravel()
-        self._vals[self._s_bt] = -b_t.ravel()
-        self._vals[self._s_bw] = -b_w.ravel()
-        ax = self._pattern.data(self._vals)
-        rhs0 = x0 + self._d
-        rhs0[0:3] += a_tw[0] @ x0[6:9]
-        rhs0[3:6] += dt * x0[9:12]
-        self._l[:NX] = self._u[:NX] = rhs0
-        lo, hi = qc.friction_pyramid_bounds(problem.contact, self.config.max_normal_force_n)
-        self._l[NX * N :], self._u[NX * N :] = lo.ravel(), hi.ravel()
-        q = np.zeros(self._nz)
-        q[: self._ux] = -(self._w * x_ref[1:]).ravel()
-        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(q)) and np.all(np.isfinite(rhs0))):
+        with np.errstate(all="ignore"):  # non-finite data is caught here, not warned about
+            ax = self._write_data(problem, x0, x_ref)
+        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(self._l[: NX * N]))):
             return self._fallback(problem, "non-finite QP data", t0, 0.0)
         try:
-            if self._needs_reset:
-                self._solver.warm_start(x=np.zeros(self._nz), y=np.zeros(self._l.size))
-            self._solver.update(q=q, l=self._l.copy(), u=self._u.copy(), Ax=ax)
-            ts = time.perf_counter()
-            res = self._solver.solve()
-            t_solve = time.perf_counter() - ts
+            self._solver.update(l=self._l.copy(), u=self._u.copy(), Ax=ax)
+            status, z, t_solve = self._run(cold=self._needs_reset)
+            if status != "solved" and not self._needs_reset:  # a stale warm start can stall
+                status, z, t_more = self._run(cold=True)
+                t_solve += t_more
         except (ValueError, RuntimeError, osqp.OSQPException) as e:
             return self._fallback(problem, f"OSQP raised {e!r}", t0, 0.0)
-        status = str(res.info.status)
-        z = np.asarray(res.x, dtype=np.float64)
-        if status != "solved" or z.shape != (self._nz,) or not np.all(np.isfinite(z)):
+        if status != "solved":
             return self._fallback(problem, f"OSQP status {status!r}", t0, t_solve)
-        plan = z[self._ux :].reshape(N, N_FEET, 3)
+        plan = self._fs * z[self._ux :].reshape(N, N_FEET, 3)
         forces = plan[0].copy()
         forces[~problem.contact[0]] = 0.0
-        self.last_force_plan = plan.copy()
-        self._last_good, self._age, self._needs_reset = (forces, problem.contact[0].copy()), 0, False
-        x_pred = np.concatenate([x0[None], z[: self._ux].reshape(N, NX)])
-        predicted = _to_gvmpc_order(x_pred - x_ref)
-        return MpcSolution(
-            forces, status, t_solve, time.perf_counter() - t0, None, predicted
+        self.last_force_plan = plan
+        self._last_good, self._age, self._needs_reset = (
+            (forces, problem.contact[0].copy()),
+            0,
+            False,
         )
+        dx = np.concatenate([(x0 - x_ref[0])[None], z[: self._ux].reshape(N, NX)])
+        elapsed = time.perf_counter() - t0
+        return MpcSolution(forces.copy(), status, t_solve, elapsed, None, _to_gvmpc_order(dx))
+
+    def _run(self, cold: bool) -> tuple[str, FloatArray, float]:
+        """One OSQP solve (from zeros and the initial rho if ``cold``): status, x, seconds."""
+        if cold:
+            self._solver.warm_start(x=np.zeros(self._nz), y=np.zeros(self._l.size))
+            self._solver.update_settings(rho=self._rho0)
+        ts = time.perf_counter()
+        res = self._solver.solve(raise_error=False)
+        t_solve = time.perf_counter() - ts
+        z = np.asarray(res.x, dtype=np.float64)
+        ok = z.shape == (self._nz,) and bool(np.all(np.isfinite(z)))
+        return (str(res.info.status) if ok else "non-finite solution"), z, t_solve
 
     def _fallback(self, problem: MpcProblem, reason: str, t0: float, t_solve: float) -> MpcSolution:
         self._fallbacks += 1
         self.last_failure = reason
+        self.last_force_plan = None
         self._needs_reset = True
         contact0 = problem.contact[0]
         last = self._last_good
-        if last is not None and np.array_equal(last[1], contact0) and (
-            self._age < self.last_good_max_age
+        if (
+            last is not None
+            and np.array_equal(last[1], contact0)
+            and (self._age < self.last_good_max_age)
         ):
             self._age += 1
             forces, name = last[0].copy(), "last_good"

@@ -100,7 +100,10 @@ def friction_violation(
 
 
 def static_force_distribution(
-    mass_kg: float, gravity_world: npt.ArrayLike, in_contact: npt.ArrayLike, max_normal_force_n: float
+    mass_kg: float,
+    gravity_world: npt.ArrayLike,
+    in_contact: npt.ArrayLike,
+    max_normal_force_n: float,
 ) -> FloatArray:
     """(n_feet, 3) world-frame forces that hold the weight ``−m g``, split evenly over the feet
     in contact (zero for the others and when no foot is in contact), each clipped to
@@ -185,8 +188,8 @@ class SparseBuilder:
         """The CSC pattern; raises ConfigError on duplicate or out-of-range entries."""
         rows = np.concatenate(self._rows) if self._rows else np.zeros(0, np.int64)
         cols = np.concatenate(self._cols) if self._cols else np.zeros(0, np.int64)
-        if rows.size and (rows.min() < 0 or cols.min() < 0 or rows.max() >= shape[0]
-                          or cols.max() >= shape[1]):  # fmt: skip
+        inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+        if not np.all(inside):
             raise ConfigError(f"sparse entries fall outside the shape {shape}")
         order = np.lexsort((rows, cols)).astype(np.int64)
         key = cols[order] * shape[0] + rows[order]

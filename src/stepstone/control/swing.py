@@ -82,7 +82,8 @@ class SwingTrajectory:
         self.p_end = p1
         z0, z1 = p0[2], p1[2]
         self.z_apex = max(z0, z1) + self.apex_height_m
-        # z(1/2) = (6 z0 + 10 a + 10 b + 6 z1) / 32 = z_apex;  z'(1/2) ∝ 2 (b - a) - 4 (z0 - z1) = 0.
+        # z(1/2) = (6 z0 + 10 a + 10 b + 6 z1) / 32 = z_apex;
+        # z'(1/2) ∝ 2 (b - a) - 4 (z0 - z1) = 0.
         total = (32.0 * self.z_apex - 6.0 * (z0 + z1)) / 10.0
         diff = 2.0 * (z0 - z1)
         a, b = 0.5 * (total - diff), 0.5 * (total + diff)

@@ -24,11 +24,16 @@ bias block ``(I dt + N dt^2/2 + N^2 dt^3/6) B``. Then
 Correction: the kinematic reading ``s_i = R^T (d_i - p) + n`` is a left-invariant
 observation ``Y = X^-1 b``; the innovation ``z_i = R s_i - (d_i - p)`` (world frame) is
 linear in ``xi`` with ``H_i = [0, 0, -I, .. I (at d_i) ..]`` and noise ``R Σ_i R^T``; the
-update is ``X+ = exp(K z) X``, ``b+ = b + (K z)_b`` with the Joseph-form covariance.
-A foot whose contact begins is appended with ``d = p + R s`` and error
-``xi_d = xi_p + R n`` (cross-covariances copied from ``p``); a foot whose contact ends is
-marginalised (its rows and columns dropped). ``correct`` removes ended contacts, updates
+update is ``X+ = exp(K z) X``, ``b+ = b + (K z)_b`` and ``P+ = P - K S K^T``, computed
+from the Cholesky factor ``S = L L^T`` as ``P - W^T W`` with ``W = L^-1 H P`` (exactly
+symmetric, cheaper than the Joseph form, and equal to it for the optimal gain).
+A foot whose contact begins joins the state (in leg order) with ``d = p + R s`` and error
+``xi_d = xi_p + R n`` (its cross-covariances copied from ``p``); a foot whose contact ends
+is marginalised (its rows and columns dropped). ``correct`` removes ended contacts, updates
 with the continuing ones, then adds the new ones.
+
+Cost: about 50 µs per propagate + correct on one core (``benchmarks/inekf_speed.py``);
+keep BLAS single-threaded (``OPENBLAS_NUM_THREADS=1``): threads only slow tiny matrices.
 """
 
 from __future__ import annotations
@@ -179,6 +184,8 @@ class InvariantEKF:
 
     def propagate(self, imu: ImuSample) -> None:
         """Integrate one IMU sample (held over ``imu.dt_s``) and grow the covariance."""
+        if not isinstance(imu, ImuSample):
+            raise SensorError(f"propagate needs an ImuSample, not {type(imu).__name__}")
         dt = imu.dt_s
         lay = self._layouts[len(self._feet)]
         lay.set_dt(dt, self._g)
@@ -198,7 +205,8 @@ class InvariantEKF:
             b_in[:, :3] = lam @ r
             b_in[3:6, 3:] = r
             phi[:nn, nn:] = lay.t_neg @ b_in
-        self._P = phi @ m @ phi.T
+        p_new = phi @ m @ phi.T
+        self._P = 0.5 * (p_new + p_new.T)
         # Mean: exact integration of piecewise-constant readings, [R v p] U + gravity.
         w = imu.gyro_body - self._bg
         u = integration_matrix(w * dt, imu.accel_body - self._ba, dt)
@@ -207,6 +215,8 @@ class InvariantEKF:
 
     def correct(self, legs: LegMeasurement) -> None:
         """Apply one kinematic reading: drop ended contacts, update, then add new contacts."""
+        if not isinstance(legs, LegMeasurement):
+            raise SensorError(f"correct needs a LegMeasurement, not {type(legs).__name__}")
         contact = legs.contact.tolist()
         feet = self._feet
         if not all(contact[leg] for leg in feet):

@@ -32,8 +32,17 @@ FloatArray = NDArray[np.float64]
 _SMALL_ANGLE = 0.1
 # hat(w).ravel() == _HAT_BASIS @ w, so a stack of column vectors maps to a stack of hats.
 _HAT_BASIS = np.array(
-    [[0, 0, 0], [0, 0, -1], [0, 1, 0], [0, 0, 1], [0, 0, 0], [-1, 0, 0], [0, -1, 0], [1, 0, 0]]
-    + [[0, 0, 0]],
+    [
+        [0, 0, 0],
+        [0, 0, -1],
+        [0, 1, 0],
+        [0, 0, 1],
+        [0, 0, 0],
+        [-1, 0, 0],
+        [0, -1, 0],
+        [1, 0, 0],
+        [0, 0, 0],
+    ],
     dtype=np.float64,
 )
 _I3 = np.eye(3)

@@ -59,14 +59,18 @@ class ImuSample:
     dt_s: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gyro_body", _array("gyro_body", self.gyro_body, (3,), SensorError))
+        object.__setattr__(
+            self, "gyro_body", _array("gyro_body", self.gyro_body, (3,), SensorError)
+        )
         object.__setattr__(
             self, "accel_body", _array("accel_body", self.accel_body, (3,), SensorError)
         )
         try:
             dt = float(self.dt_s)
         except (TypeError, ValueError):
-            raise SensorError(f"dt_s={self.dt_s!r} is not a number: a duration in s is required")
+            raise SensorError(
+                f"dt_s={self.dt_s!r} is not a number: a duration in s is required"
+            ) from None
         if not (0.0 < dt <= MAX_IMU_DT_S):  # also rejects NaN
             raise SensorError(f"dt_s={self.dt_s!r} is out of range: allowed (0, {MAX_IMU_DT_S}] s")
         object.__setattr__(self, "dt_s", dt)
@@ -111,7 +115,6 @@ class LegMeasurement:
             object.__setattr__(self, "cov_foot_body", cov)
 
 
-
 def _zeros3() -> FloatArray:
     return np.zeros(3)
 
@@ -142,7 +145,9 @@ class BaseEstimate:
         try:
             t = float(self.t_s)
         except (TypeError, ValueError):
-            raise ConfigError(f"t_s={self.t_s!r} is not a number: a time in s is required")
+            raise ConfigError(
+                f"t_s={self.t_s!r} is not a number: a time in s is required"
+            ) from None
         if not math.isfinite(t):
             raise ConfigError(f"t_s={self.t_s!r} is not allowed: the time must be finite")
         object.__setattr__(self, "t_s", t)

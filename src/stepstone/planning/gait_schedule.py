@@ -68,9 +68,9 @@ class TrotConfig:
 
 
 class GaitPhase(NamedTuple):
-    """Where in the cycle a time falls: phase index 0..3, its name, fraction in [0, 1)."""
+    """Where in the cycle a time falls: phase_index 0..3, its name, fraction in [0, 1)."""
 
-    index: int
+    phase_index: int
     name: str
     fraction: float
 
@@ -159,7 +159,7 @@ class TrotSchedule:
         ``None`` while the leg is in stance."""
         leg = _check_leg(leg)
         phase = self.phase_at(t_s)
-        if PHASE_CONTACTS[phase.index, leg]:
+        if PHASE_CONTACTS[phase.phase_index, leg]:
             return None
         return phase.fraction
 
