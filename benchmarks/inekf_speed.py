@@ -2,7 +2,8 @@
 
 Runs a trot-like contact schedule (diagonal pairs alternating every 0.25 s with a 20 ms
 four-foot overlap, so feet are added and marginalised) on noisy standing readings, with
-the bias-augmented filter (default) and without biases. BLAS is pinned to one thread
+the bias-augmented filter (default) and without biases; also the cost of building (and
+validating) the ``ImuSample`` and ``LegMeasurement`` of a step, which callers pay too. BLAS is pinned to one thread
 before numpy loads (tiny matrices only lose from threading; set the same in a controller).
 
     python benchmarks/inekf_speed.py [--steps 20000]
@@ -46,14 +47,17 @@ def run(estimate_bias: bool, steps: int, seed: int) -> dict[str, np.ndarray]:
     cfg = InEKFConfig(estimate_bias=estimate_bias)
     dt = 1e-3
     rng = np.random.default_rng(seed)
-    imus = [
-        ImuSample(rng.normal(0.0, 0.3, 3), np.array([0.0, 0.0, 9.81]) + rng.normal(0, 3.0, 3), dt)
-        for _ in range(steps)
-    ]
-    legs = [
-        LegMeasurement(_contacts(k * dt), FEET_BODY + rng.normal(0.0, 0.01, (4, 3)))
-        for k in range(steps)
-    ]
+    gyro = rng.normal(0.0, 0.3, (steps, 3))
+    accel = np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, 3.0, (steps, 3))
+    feet = FEET_BODY + rng.normal(0.0, 0.01, (steps, 4, 3))
+    contacts = [_contacts(k * dt) for k in range(steps)]
+    build = np.empty(steps)  # validating construction of the two readings
+    imus, legs = [], []
+    for k in range(steps):
+        t0 = time.perf_counter_ns()
+        imus.append(ImuSample(gyro[k], accel[k], dt))
+        legs.append(LegMeasurement(contacts[k], feet[k]))
+        build[k] = time.perf_counter_ns() - t0
     ekf = InvariantEKF(
         cfg, BaseEstimate(np.eye(3), np.zeros(3), np.array([0, 0, 0.28]), cfg.initial_covariance())
     )
@@ -67,7 +71,17 @@ def run(estimate_bias: bool, steps: int, seed: int) -> dict[str, np.ndarray]:
         t2 = clock()
         prop[k], corr[k], both[k] = t1 - t0, t2 - t1, t2 - t0
     warm = steps // 10  # skip the warm-up
-    return {"propagate+correct": both[warm:], "propagate": prop[warm:], "correct": corr[warm:]}
+    change = np.array(
+        [k > 0 and bool((contacts[k] != contacts[k - 1]).any()) for k in range(steps)]
+    )
+    change[:warm] = False
+    return {
+        "propagate+correct": both[warm:],
+        "  at contact change": both[change],
+        "propagate": prop[warm:],
+        "correct": corr[warm:],
+        "build readings": build[warm:],
+    }
 
 
 def main() -> None:
@@ -83,7 +97,7 @@ def main() -> None:
         for name, ns in run(estimate_bias, args.steps, args.seed).items():
             us = ns / 1e3
             print(
-                f"  {name:18s} median {np.median(us):7.1f} µs   p99 {np.percentile(us, 99):7.1f} µs"
+                f"  {name:20s} median {np.median(us):7.1f} µs   p99 {np.percentile(us, 99):7.1f} µs"
                 f"   mean {us.mean():7.1f} µs"
             )
 

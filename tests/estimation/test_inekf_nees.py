@@ -9,9 +9,10 @@ prior, ``X_hat_0 = exp(xi_0) X_0`` with ``xi_0 ~ N(0, P_0)``, and biases drawn f
 For a consistent filter ``xi^T P^-1 xi ~ chi2(9)``, so the mean over M runs times M is
 ``chi2(9 M)``; it must lie inside the two-sided 95 % interval at every checkpoint. Yaw and
 position are unobservable, so their covariance grows and NEES must stay consistent anyway.
-(Checked beyond this test with 800 other seeds: mean NEES 9.15 to 9.46 at these checkpoints,
-a slight (~3 %) overconfidence typical of an EKF; any 60-run set may fail by chance with
-probability ~20 %, so the seeds here are simply the first 60.)
+(Checked beyond this test: 800 runs at 200 Hz, seeds 0-399 and 20000-20399, give mean NEES
+9.15 to 9.46 at these checkpoints, a slight ~3 % overconfidence from the discretisation;
+200 runs at 1 kHz give 8.4 to 8.9. So any 60-run set fails by chance with probability
+~15-20 %; the seeds here are simply the first 60.)
 """
 
 from __future__ import annotations

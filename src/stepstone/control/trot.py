@@ -10,7 +10,10 @@ encoders, and:
   horizon, and solves the stance MPC for ground-reaction forces;
 * stance legs: tau = -J^T R^T lambda (see :mod:`stepstone.control.stance`);
 * swing legs: a Bézier foot trajectory from the lift-off position to the Raibert
-  foothold (re-targeted each MPC cycle), tracked by the task-space PD of the paper.
+  foothold (re-targeted until ``freeze_target_phase``), tracked by the task-space PD of
+  the paper.  A swing foot whose contact sensor fires after ``early_touchdown_phase``
+  has landed early: it becomes a stance foot at once (driving a landed foot along its
+  swing path pushes the trunk sideways through friction).
 """
 
 from __future__ import annotations
@@ -71,12 +74,15 @@ class TrotControllerConfig:
     mpc_period_s: float = 0.01
     raibert_gain_s: float = 0.03
     max_pose_lead_m: float = 0.1  # the desired pose never runs further ahead than this
-    touchdown_depth_m: float = 0.01  # swing targets end this far below the ground: firm contact
+    early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
+    freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
 
     def __post_init__(self) -> None:
         check_choice("mpc", self.mpc, MPC_KINDS)
         check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
         check_range("max_pose_lead_m", self.max_pose_lead_m, 0.0, 1.0)
+        check_range("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
+        check_range("freeze_target_phase", self.freeze_target_phase, 0.0, 1.0)
 
 
 class TrotController:
@@ -154,14 +160,14 @@ class TrotController:
         J = self._kin.foot_jacobians_body(q)
         p_feet_body = self._kin.foot_positions_body(q)
         p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
-        contact = self.schedule.contact_at(tau_s)
+        contact = self._contact(tau_s, readings.foot_contact)
         desired = self._advance_desired_pose(t_s, state)
         footholds = self.reference.footholds(
-            tau_s, self.schedule, desired, cfg.command, a1.FOOT_RADIUS_M - cfg.touchdown_depth_m
+            tau_s, self.schedule, desired, cfg.command, a1.FOOT_RADIUS_M
         )
         if t_s + 1e-9 >= self._next_mpc_s:
             self._next_mpc_s += cfg.mpc_period_s
-            self._solve_mpc(tau_s, state, desired, p_feet_world, footholds)
+            self._solve_mpc(tau_s, state, desired, p_feet_world, footholds, contact)
         torques = stance_torques(J, base.R_world_body, self._forces, contact, clip=False)
         for leg in map(int, np.flatnonzero(~contact)):
             torques[3 * leg : 3 * leg + 3] = self._swing_leg(
@@ -178,10 +184,15 @@ class TrotController:
         desired: RigidBodyState,
         p_feet_world: FloatArray,
         footholds: FloatArray,
+        contact_now: np.ndarray,
     ) -> None:
         mc = self.config.mpc_config
         ref = self.reference.trajectory(desired, self.config.command)
         contact_h = self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
+        for leg in np.flatnonzero(contact_now & ~contact_h[0]):  # landed early: stance
+            stance_rows = np.flatnonzero(contact_h[:, leg])
+            until = stance_rows[0] if stance_rows.size else mc.horizon
+            contact_h[:until, leg] = True
         feet_h = horizon_foot_positions(
             self.schedule, tau_s, mc.horizon, mc.dt_s, p_feet_world, footholds
         )
@@ -190,6 +201,15 @@ class TrotController:
         self._forces = solution.forces_world
         self.solve_times_s.append(solution.solve_time_s)
         self.update_times_s.append(solution.update_time_s)
+
+    def _contact(self, tau_s: float, sensed: np.ndarray) -> np.ndarray:
+        """Scheduled contacts, plus swing feet that have touched down late in their swing."""
+        contact = self.schedule.contact_at(tau_s)
+        for leg in np.flatnonzero(~contact & sensed):
+            phase = self.schedule.swing_phase(tau_s, int(leg))
+            if phase is not None and phase >= self.config.early_touchdown_phase:
+                contact[leg] = True
+        return contact
 
     def _swing_leg(
         self,
@@ -209,7 +229,10 @@ class TrotController:
         if swing is None:
             swing = SwingTrajectory(p_foot_world, target_world, cfg.apex_height_m, duration)
             self._swings[leg] = swing
-        elif np.linalg.norm(swing.p_end - target_world) > 1e-3:
+        elif (
+            phase < self.config.freeze_target_phase
+            and np.linalg.norm(swing.p_end - target_world) > 1e-3
+        ):
             swing = SwingTrajectory(swing.p_start, target_world, cfg.apex_height_m, duration)
             self._swings[leg] = swing
         p_des_w, v_des_w, _ = swing.at_time(phase * duration)

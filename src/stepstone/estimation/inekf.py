@@ -39,7 +39,8 @@ keep BLAS single-threaded (``OPENBLAS_NUM_THREADS=1``): threads only slow tiny m
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf, dtrtrs
+from numpy.typing import NDArray
+from scipy.linalg.lapack import dpotrf, dtrtri
 
 from stepstone.errors import ConfigError, SensorError
 from stepstone.estimation.config import InEKFConfig
@@ -52,7 +53,10 @@ from stepstone.estimation.lie import (
 )
 from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
 
+IntArray = NDArray[np.intp]
 _NAV = 9  # rotation, velocity, position
+# (error rows to copy, X columns to copy, new foot columns, their legs, their P blocks)
+_Plan = tuple[IntArray, IntArray, IntArray, IntArray, list[slice]]
 
 
 class _Layout:
@@ -82,7 +86,7 @@ class _Layout:
         self.h = h
         self.ht = np.ascontiguousarray(h.T)
         self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
-        self.rhs = np.zeros((3 * k, n + 1))  # [H P | z] for the triangular solve
+        self.rhs = np.zeros((3 * k, n + 1))  # [H P | z], multiplied by L^-1
         self.lift = np.zeros((6, 5 + k))  # [[X], [0 | Δ]] for exp(δ) X
         self._dt = -1.0
         self.phi = np.eye(n)
@@ -149,7 +153,8 @@ class InvariantEKF:
             b_var = [config.initial_gyro_bias_std**2] * 3 + [config.initial_accel_bias_std**2] * 3
             self._P[_NAV:, _NAV:] = np.diag(b_var)
         self._g = np.array([0.0, 0.0, -config.gravity_mps2])
-        self._kin_var = config.kinematic_noise_std_m**2
+        self._kin_eye3 = np.eye(3) * config.kinematic_noise_std_m**2
+        self._plans: dict[tuple[tuple[int, ...], tuple[int, ...]], _Plan] = {}
 
     @property
     def config(self) -> InEKFConfig:
@@ -248,16 +253,19 @@ class InvariantEKF:
             for j in range(lay.k):
                 s_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] += blocks[j]
         # S = L L^T; W = L^-1 H P, u = L^-1 z: then K z = W^T u and P+ = P - W^T W.
-        chol, info = dpotrf(s_mat, lower=1, clean=0)
+        # (L^-1 by dtrtri and a matmul: LAPACK's triangular solve goes multi-threaded even
+        # at this size and can take 100x longer on a busy machine.)
+        chol, info = dpotrf(s_mat, lower=1)
         if info != 0:
             raise SensorError(
                 "innovation covariance is not positive definite: check cov_foot_body "
                 "(each block must be a valid covariance) and the filter's noise settings"
             )
+        l_inv, _ = dtrtri(chol, lower=1)  # a Cholesky factor is never singular
         rhs = lay.rhs
         rhs[:, :-1] = pht.T
         rhs[:, -1] = z
-        sol, _ = dtrtrs(chol, rhs, lower=1)
+        sol = l_inv @ rhs
         w_mat = sol[:, :-1]
         delta = w_mat.T @ sol[:, -1]
         lift = lay.lift  # X+ = exp(δ) X = Γ0 X + Γ1 [0 | Δ]
@@ -272,8 +280,25 @@ class InvariantEKF:
 
     def _relayout(self, feet: tuple[int, ...], legs: LegMeasurement) -> None:
         """Change the feet in the state to ``feet`` (sorted); new feet start at p + R s."""
-        old = {leg: j for j, leg in enumerate(self._feet)}
-        nn_old = _NAV + 3 * len(self._feet)
+        plan = self._plans.get((self._feet, feet))
+        if plan is None:
+            plan = self._plans[(self._feet, feet)] = self._plan(self._feet, feet)
+        idx, cols, new_cols, legs_new, new_blocks = plan
+        p_mat = self._P[idx][:, idx]
+        x = self._X[:, cols]
+        if new_cols.size:
+            x[:, new_cols] += x[:, :3] @ legs.p_foot_body[legs_new].T
+            blocks = self._noise_blocks(legs, legs_new)
+            for i, blk in enumerate(new_blocks):
+                p_mat[blk, blk] += self._kin_eye3 if blocks is None else blocks[i]
+        self._P, self._X = p_mat, x
+        self._feet = feet
+        self._feet_idx = np.asarray(feet, dtype=np.intp)
+
+    def _plan(self, old_feet: tuple[int, ...], feet: tuple[int, ...]) -> _Plan:
+        """Index maps from the state with ``old_feet`` to the state with ``feet``."""
+        old = {leg: j for j, leg in enumerate(old_feet)}
+        nn_old = _NAV + 3 * len(old_feet)
         src = list(range(_NAV))  # error row of the old state that each new row copies
         cols = [0, 1, 2, 3, 4]  # column of the old X that each new column copies
         for leg in feet:
@@ -282,17 +307,11 @@ class InvariantEKF:
             cols.append(4 if j is None else 5 + j)
         if self._bias:
             src += list(range(nn_old, nn_old + 6))
-        idx = np.asarray(src, dtype=np.intp)
-        p_mat = self._P[np.ix_(idx, idx)]
-        x = self._X[:, cols]
         new = [k for k, leg in enumerate(feet) if leg not in old]
-        if new:
-            legs_new = np.asarray([feet[k] for k in new], dtype=np.intp)
-            x[:, [5 + k for k in new]] += x[:, :3] @ legs.p_foot_body[legs_new].T
-            blocks = self._noise_blocks(legs, legs_new)
-            for i, k in enumerate(new):
-                blk = slice(_NAV + 3 * k, _NAV + 3 * k + 3)
-                p_mat[blk, blk] += np.eye(3) * self._kin_var if blocks is None else blocks[i]
-        self._P, self._X = p_mat, x
-        self._feet = feet
-        self._feet_idx = np.asarray(feet, dtype=np.intp)
+        return (
+            np.asarray(src, dtype=np.intp),
+            np.asarray(cols, dtype=np.intp),
+            np.asarray([5 + k for k in new], dtype=np.intp),
+            np.asarray([feet[k] for k in new], dtype=np.intp),
+            [slice(_NAV + 3 * k, _NAV + 3 * k + 3) for k in new],
+        )

@@ -106,7 +106,9 @@ class LegMeasurement:
             cov = _array("cov_foot_body", self.cov_foot_body, (N_LEGS, 3, 3), SensorError)
             scale = max(1.0, float(np.abs(cov).max()))
             if not np.allclose(cov, cov.transpose(0, 2, 1), rtol=0.0, atol=1e-12 * scale):
-                raise SensorError("cov_foot_body is not symmetric: each 3x3 block must equal its T")
+                raise SensorError(
+                    "cov_foot_body is not symmetric: each 3x3 block must equal its transpose"
+                )
             if float(np.linalg.eigvalsh(cov).min()) < -1e-12 * scale:
                 raise SensorError(
                     "cov_foot_body has a negative eigenvalue: each block must be positive "
