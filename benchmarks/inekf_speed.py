@@ -3,8 +3,9 @@
 Runs a trot-like contact schedule (diagonal pairs alternating every 0.25 s with a 20 ms
 four-foot overlap, so feet are added and marginalised) on noisy standing readings, with
 the bias-augmented filter (default) and without biases; also the cost of building (and
-validating) the ``ImuSample`` and ``LegMeasurement`` of a step, which callers pay too. BLAS is pinned to one thread
-before numpy loads (tiny matrices only lose from threading; set the same in a controller).
+validating) the ``ImuSample`` and ``LegMeasurement`` of a step, which callers pay too.
+BLAS is pinned to one thread before numpy loads (tiny matrices only lose from threading;
+set the same in a controller).
 
     python benchmarks/inekf_speed.py [--steps 20000]
 """

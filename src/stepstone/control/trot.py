@@ -5,9 +5,10 @@ truth, ``WorldConfig(oracle=True)``, until the estimator is wired in), the joint
 encoders, and:
 
 * every ``mpc_period_s``: builds the reference (the nominal velocity reference started
-  from the *desired* pose, which integrates the command, so speed and heading errors are
-  corrected rather than forgotten), the contact schedule and foot positions over the
-  horizon, and solves the stance MPC for ground-reaction forces;
+  from the measured position and the *desired* heading, which integrates the commanded
+  yaw rate, so heading errors are corrected rather than forgotten), the contact schedule
+  and foot positions over the horizon, and solves the stance MPC for ground-reaction
+  forces;
 * stance legs: tau = -J^T R^T lambda (see :mod:`stepstone.control.stance`);
 * swing legs: a Bézier foot trajectory from the lift-off position to the Raibert
   foothold (re-targeted until ``freeze_target_phase``), tracked by the task-space PD of
@@ -73,7 +74,11 @@ class TrotControllerConfig:
     command: VelocityCommand = field(default_factory=VelocityCommand)
     mpc_period_s: float = 0.01
     raibert_gain_s: float = 0.03
-    max_pose_lead_m: float = 0.1  # the desired pose never runs further ahead than this
+    # How far the desired xy may lead the measured xy.  0 = a pure velocity reference in
+    # xy (measured: a position lead makes the MPC push sideways against the footholds and
+    # the trunk runs off laterally); the desired yaw is always integrated, so heading
+    # errors are corrected.
+    max_pose_lead_m: float = 0.0
     early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
     freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
 
@@ -145,7 +150,8 @@ class TrotController:
         lead = self._desired_xy - state.p_world[:2]
         dist = float(np.linalg.norm(lead))
         if dist > self.config.max_pose_lead_m:
-            self._desired_xy = state.p_world[:2] + lead * (self.config.max_pose_lead_m / dist)
+            scale = self.config.max_pose_lead_m / dist if dist > 0 else 0.0
+            self._desired_xy = state.p_world[:2] + lead * scale
         p = np.array([*self._desired_xy, state.p_world[2]])
         return RigidBodyState(p, state.v_world, rot_z(self._desired_yaw), state.omega_body)
 
@@ -162,8 +168,10 @@ class TrotController:
         p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
         contact = self._contact(tau_s, readings.foot_contact)
         desired = self._advance_desired_pose(t_s, state)
+        # Footholds from the *measured* state (capture-point logic: a foot placed under
+        # the desired path instead would let a drifting trunk fall further away).
         footholds = self.reference.footholds(
-            tau_s, self.schedule, desired, cfg.command, a1.FOOT_RADIUS_M
+            tau_s, self.schedule, state, cfg.command, a1.FOOT_RADIUS_M
         )
         if t_s + 1e-9 >= self._next_mpc_s:
             self._next_mpc_s += cfg.mpc_period_s

@@ -43,76 +43,20 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dpotrf, dtrtri
 
 from stepstone.errors import ConfigError, SensorError
+from stepstone.estimation._layout import NAV as _NAV
+from stepstone.estimation._layout import Layout as _Layout
 from stepstone.estimation.config import InEKFConfig
 from stepstone.estimation.lie import (
     FloatArray,
     exp_and_jacobian_rows,
-    hat,
     hat_columns,
     integration_matrix,
 )
 from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
 
 IntArray = NDArray[np.intp]
-_NAV = 9  # rotation, velocity, position
 # (error rows to copy, X columns to copy, new foot columns, their legs, their P blocks)
 _Plan = tuple[IntArray, IntArray, IntArray, IntArray, list[slice]]
-
-
-class _Layout:
-    """Constant matrices and work buffers for a state with ``k`` feet (one per k)."""
-
-    def __init__(self, k: int, cfg: InEKFConfig) -> None:
-        self.k = k
-        self.nn = nn = _NAV + 3 * k
-        self.n = n = nn + (6 if cfg.estimate_bias else 0)
-        q = np.zeros(n)  # the diagonal part of Ĝ Q Ĝ^T per second
-        q[3:6] = cfg.accel_noise_density**2
-        q[_NAV:nn] = cfg.foot_slip_noise_density**2
-        q[nn : nn + 3] = cfg.gyro_bias_random_walk**2
-        q[nn + 3 :] = cfg.accel_bias_random_walk**2
-        self._q_sqrt = np.sqrt(q)
-        self._sigma_g = cfg.gyro_noise_density
-        # Ĝ Q Ĝ^T dt = F F^T, F = sqrt(dt) [σ_g Λ | diag(sqrt q)]; Λ's lower rows vary.
-        self.noise_factor = np.zeros((n, 3 + n))
-        self.sigma_g_sqrt_dt = 0.0
-        self.lam = np.zeros((nn, 3))  # Λ = (I, hat(v), hat(p), hat(d_i)..)
-        self.lam[:3] = np.eye(3)
-        self.bias_in = np.zeros((nn, 6))  # [Λ R | E_v R] = -B
-        h = np.zeros((3 * k, n))
-        for j in range(k):
-            h[3 * j : 3 * j + 3, 6:9] = -np.eye(3)
-            h[3 * j : 3 * j + 3, _NAV + 3 * j : _NAV + 3 * j + 3] = np.eye(3)
-        self.h = h
-        self.ht = np.ascontiguousarray(h.T)
-        self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
-        self.rhs = np.zeros((3 * k, n + 1))  # [H P | z], multiplied by L^-1
-        self.lift = np.zeros((6, 5 + k))  # [[X], [0 | Δ]] for exp(δ) X
-        self._dt = -1.0
-        self.phi = np.eye(n)
-        self.t_neg = np.zeros((nn, nn))
-        self.gravity_step = np.zeros((3, 5))
-
-    def set_dt(self, dt: float, g: FloatArray) -> None:
-        """Cache everything that depends on dt only: exp(N dt), the bias-block factor, F."""
-        if dt == self._dt:
-            return
-        i3, g_hat, dt2 = np.eye(3), hat(g), dt * dt
-        phi = np.eye(self.n)
-        phi[3:6, 0:3] = g_hat * dt
-        phi[6:9, 0:3] = g_hat * (0.5 * dt2)
-        phi[6:9, 3:6] = i3 * dt
-        t = np.eye(self.nn) * dt  # I dt + N dt^2/2 + N^2 dt^3/6
-        t[3:6, 0:3] = g_hat * (0.5 * dt2)
-        t[6:9, 0:3] = g_hat * (dt2 * dt / 6.0)
-        t[6:9, 3:6] = i3 * (0.5 * dt2)
-        root = np.sqrt(dt)
-        self.sigma_g_sqrt_dt = self._sigma_g * root
-        self.noise_factor[:3, :3] = i3 * self.sigma_g_sqrt_dt
-        self.noise_factor[:, 3:] = np.diag(self._q_sqrt * root)
-        self.gravity_step[:, 3] = g * dt
-        self.gravity_step[:, 4] = g * (0.5 * dt2)
-        self.phi, self.t_neg, self._dt = phi, -t, dt
 
 
 class InvariantEKF:
@@ -139,7 +83,8 @@ class InvariantEKF:
         self._cfg = config
         self._bias = config.estimate_bias
         # X = [R | v p d_1 .. d_K], the top three rows of the SE_{2+K}(3) matrix.
-        self._X = np.column_stack([r, initial.v_world, initial.p_world])
+        u, _, vt = np.linalg.svd(r)  # remove the (tolerated) rounding from R
+        self._X = np.column_stack([u @ vt, initial.v_world, initial.p_world])
         self._bg = initial.bias_gyro.copy()
         self._ba = initial.bias_accel.copy()
         self._t = initial.t_s
@@ -158,6 +103,7 @@ class InvariantEKF:
 
     @property
     def config(self) -> InEKFConfig:
+        """The configuration the filter was built with."""
         return self._cfg
 
     @property
