@@ -19,7 +19,7 @@ encoders, and:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -74,18 +74,19 @@ class TrotControllerConfig:
     command: VelocityCommand = field(default_factory=VelocityCommand)
     mpc_period_s: float = 0.01
     raibert_gain_s: float = 0.03
-    # How far the desired xy may lead the measured xy.  0 = a pure velocity reference in
-    # xy (measured: a position lead makes the MPC push sideways against the footholds and
-    # the trunk runs off laterally); the desired yaw is always integrated, so heading
-    # errors are corrected.
-    max_pose_lead_m: float = 0.0
+    # Integral action on the planar velocity error (1/s): the reference velocity is the
+    # command plus this gain times the integrated error, which removes the steady lag
+    # that unmodelled leg dynamics and joint damping leave.
+    velocity_integral_gain: float = 1.0
+    max_velocity_correction_mps: float = 0.3
     early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
     freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
 
     def __post_init__(self) -> None:
         check_choice("mpc", self.mpc, MPC_KINDS)
         check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
-        check_range("max_pose_lead_m", self.max_pose_lead_m, 0.0, 1.0)
+        check_range("velocity_integral_gain", self.velocity_integral_gain, 0.0, 20.0)
+        check_range("max_velocity_correction_mps", self.max_velocity_correction_mps, 0.0, 1.0)
         check_range("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
         check_range("freeze_target_phase", self.freeze_target_phase, 0.0, 1.0)
 
@@ -113,8 +114,8 @@ class TrotController:
         self._targets = np.zeros((4, 3))
         self._t0 = 0.0
         self._next_mpc_s = 0.0
-        self._desired_xy = np.zeros(2)
         self._desired_yaw = 0.0
+        self._velocity_correction = np.zeros(2)  # heading frame, m/s
         self._last_t = 0.0
         self.solve_times_s: list[float] = []
         self.update_times_s: list[float] = []
@@ -136,24 +137,42 @@ class TrotController:
         self._t0 = readings.t_s
         self._next_mpc_s = readings.t_s
         self._last_t = readings.t_s
-        self._desired_xy = state.p_world[:2].copy()
         self._desired_yaw = yaw_of(state.R_world_body)
+        self._velocity_correction = np.zeros(2)
         self._swings = [None] * 4
         self._forces = np.zeros((4, 3))
 
     def _advance_desired_pose(self, t_s: float, state: RigidBodyState) -> RigidBodyState:
-        cmd, dt = self.config.command, t_s - self._last_t
+        """The measured position with the desired heading (the commanded yaw rate
+        integrated), and the integral velocity correction updated.
+
+        The reference restarts at the measured xy each cycle (a velocity reference: a
+        position lead makes the MPC push sideways against the footholds and the trunk
+        runs off laterally); only the heading is tracked as a pose.
+        """
+        cfg, cmd, dt = self.config, self.config.command, t_s - self._last_t
         self._last_t = t_s
-        v_world = rot_z(self._desired_yaw) @ np.array([cmd.vx_mps, cmd.vy_mps, 0.0])
-        self._desired_xy += dt * v_world[:2]
         self._desired_yaw += dt * cmd.yaw_rate_radps
-        lead = self._desired_xy - state.p_world[:2]
-        dist = float(np.linalg.norm(lead))
-        if dist > self.config.max_pose_lead_m:
-            scale = self.config.max_pose_lead_m / dist if dist > 0 else 0.0
-            self._desired_xy = state.p_world[:2] + lead * scale
-        p = np.array([*self._desired_xy, state.p_world[2]])
-        return RigidBodyState(p, state.v_world, rot_z(self._desired_yaw), state.omega_body)
+        heading = rot_z(self._desired_yaw)[:2, :2]
+        v_heading = heading.T @ state.v_world[:2]
+        error = np.array([cmd.vx_mps, cmd.vy_mps]) - v_heading
+        limit = cfg.max_velocity_correction_mps
+        self._velocity_correction = np.clip(
+            self._velocity_correction + dt * cfg.velocity_integral_gain * error, -limit, limit
+        )
+        return RigidBodyState(
+            state.p_world, state.v_world, rot_z(self._desired_yaw), state.omega_body
+        )
+
+    def _reference_command(self) -> VelocityCommand:
+        cmd, corr = self.config.command, self._velocity_correction
+        if not np.any(corr):
+            return cmd
+        return replace(
+            cmd,
+            vx_mps=float(np.clip(cmd.vx_mps + corr[0], -2.0, 2.0)),
+            vy_mps=float(np.clip(cmd.vy_mps + corr[1], -1.0, 1.0)),
+        )
 
     # --- one step -------------------------------------------------------------------
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
@@ -195,7 +214,7 @@ class TrotController:
         contact_now: np.ndarray,
     ) -> None:
         mc = self.config.mpc_config
-        ref = self.reference.trajectory(desired, self.config.command)
+        ref = self.reference.trajectory(desired, self._reference_command())
         contact_h = self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
         for leg in np.flatnonzero(contact_now & ~contact_h[0]):  # landed early: stance
             stance_rows = np.flatnonzero(contact_h[:, leg])
