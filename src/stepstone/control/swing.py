@@ -194,5 +194,13 @@ def world_to_body_target(
         raise ConfigError(f"R_world_body must be a finite (3, 3) matrix, got shape {R.shape}")
     p_body = R.T @ (_vec3("p_des_world", p_des_world) - _vec3("p_base_world", p_base_world))
     v_rel = R.T @ (_vec3("v_des_world", v_des_world) - _vec3("v_base_world", v_base_world))
-    v_body = v_rel - np.cross(_vec3("omega_body", omega_body), p_body)
+    w = _vec3("omega_body", omega_body)
+    w_cross_p = np.array(  # ω × p written out: np.cross costs ~20 µs per call
+        [
+            w[1] * p_body[2] - w[2] * p_body[1],
+            w[2] * p_body[0] - w[0] * p_body[2],
+            w[0] * p_body[1] - w[1] * p_body[0],
+        ]
+    )
+    v_body = v_rel - w_cross_p
     return np.asarray(p_body, dtype=np.float64), np.asarray(v_body, dtype=np.float64)

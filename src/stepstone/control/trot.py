@@ -111,7 +111,7 @@ class TrotController:
         self._com_body = a1_single_body().com_offset_body_m
         self._forces = np.zeros((4, 3))
         self._swings: list[SwingTrajectory | None] = [None] * 4
-        self._targets = np.zeros((4, 3))
+        self._footholds = np.zeros((4, 3))
         self._t0 = 0.0
         self._next_mpc_s = 0.0
         self._desired_yaw = 0.0
@@ -129,7 +129,11 @@ class TrotController:
         base = readings.oracle.base
         R = base.R_world_body
         p_com = base.p_world + R @ self._com_body
-        v_com = base.v_world + R @ np.cross(base.omega_body, self._com_body)
+        w, c = base.omega_body, self._com_body
+        w_cross_c = np.array(
+            [w[1] * c[2] - w[2] * c[1], w[2] * c[0] - w[0] * c[2], w[0] * c[1] - w[1] * c[0]]
+        )
+        v_com = base.v_world + R @ w_cross_c
         return RigidBodyState(p_com, v_com, R, base.omega_body)
 
     def reset(self, readings: SensorReadings) -> None:
@@ -187,14 +191,15 @@ class TrotController:
         p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
         contact = self._contact(tau_s, readings.foot_contact)
         desired = self._advance_desired_pose(t_s, state)
-        # Footholds from the *measured* state (capture-point logic: a foot placed under
-        # the desired path instead would let a drifting trunk fall further away).
-        footholds = self.reference.footholds(
-            tau_s, self.schedule, state, cfg.command, a1.FOOT_RADIUS_M
-        )
         if t_s + 1e-9 >= self._next_mpc_s:
             self._next_mpc_s += cfg.mpc_period_s
-            self._solve_mpc(tau_s, state, desired, p_feet_world, footholds, contact)
+            # Footholds from the *measured* state (capture-point logic: a foot placed
+            # under the desired path instead lets a drifting trunk fall further away).
+            self._footholds = self.reference.footholds(
+                tau_s, self.schedule, state, self._reference_command(), a1.FOOT_RADIUS_M
+            )
+            self._solve_mpc(tau_s, state, desired, p_feet_world, self._footholds, contact)
+        footholds = self._footholds
         torques = stance_torques(J, base.R_world_body, self._forces, contact, clip=False)
         for leg in map(int, np.flatnonzero(~contact)):
             torques[3 * leg : 3 * leg + 3] = self._swing_leg(

@@ -151,7 +151,9 @@ class World:
 
     def foot_contact_truth(self) -> np.ndarray:
         """(4,) bool: each foot geom touches the environment (not the robot itself)."""
-        return np.isin(self._foot_geom, self.contact_geom_pairs()[:, 0])
+        touching = np.zeros(self.model.ngeom + 1, dtype=bool)
+        touching[self.contact_geom_pairs()[:, 0]] = True
+        return touching[self._foot_geom]
 
     @property
     def foot_geom_ids(self) -> np.ndarray:
