@@ -29,16 +29,19 @@ def _fail(exc: StepstoneError) -> None:
 def run(
     terrain: Kind = "random",
     seed: Seed = 0,
-    controller: Annotated[str, typer.Option(help="controller name (stand, ...)")] = "stand",
+    controller: Annotated[str, typer.Option(help="stand | gvmpc | convex")] = "stand",
     duration: Annotated[float, typer.Option(help="time limit, simulated seconds")] = 5.0,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/latest"),
     video: Annotated[bool, typer.Option(help="render a video if OpenGL is available")] = True,
     gap_min: Annotated[float, typer.Option(help="smallest gap, m")] = 0.07,
     gap_max: Annotated[float, typer.Option(help="largest gap, m")] = 0.18,
     oracle: Annotated[bool, typer.Option(help="give the controller ground-truth state")] = False,
+    vx: Annotated[float, typer.Option(help="trot: forward speed command, m/s")] = 0.25,
+    yaw_rate: Annotated[float, typer.Option(help="trot: yaw-rate command, rad/s")] = 0.0,
 ) -> None:
     """Run one trial and write config.json, log.npz, summary.json, plots and a video."""
     from stepstone.experiments.single_run import RunSpec, run_to_folder
+    from stepstone.planning.nominal_reference import VelocityCommand
     from stepstone.sim.loop import RunConfig
     from stepstone.sim.world import WorldConfig
     from stepstone.terrain import TerrainConfig
@@ -47,6 +50,7 @@ def run(
         spec = RunSpec(
             terrain=TerrainConfig(kind=terrain, seed=seed, gap_min_m=gap_min, gap_max_m=gap_max),
             controller=controller,
+            command=VelocityCommand(vx_mps=vx, yaw_rate_radps=yaw_rate),
             world=WorldConfig(oracle=oracle),
             run=RunConfig(duration_s=duration),
             video=video,
@@ -102,14 +106,19 @@ def view(
         raise typer.Exit(code=1)
     import mujoco.viewer
 
-    from stepstone.control.registry import make_controller
+    from stepstone.control.registry import controller_entry
+    from stepstone.planning.nominal_reference import VelocityCommand
     from stepstone.sim.loop import RunConfig, run_trial
-    from stepstone.sim.world import World
+    from stepstone.sim.world import World, WorldConfig
     from stepstone.terrain import TerrainConfig, make_terrain
 
     try:
-        world = World(make_terrain(TerrainConfig(kind=terrain, seed=seed)))
-        ctrl = make_controller(controller)
+        entry = controller_entry(controller)
+        world = World(
+            make_terrain(TerrainConfig(kind=terrain, seed=seed)),
+            WorldConfig(oracle=entry.needs_oracle),
+        )
+        ctrl = entry.make(VelocityCommand())
     except StepstoneError as exc:
         _fail(exc)
         return

@@ -1,24 +1,59 @@
-"""Controllers by name, so the CLI and experiments can swap them."""
+"""Controllers by name, so the CLI and experiments can swap them.
+
+Each entry makes a fresh controller from a :class:`VelocityCommand` (ignored by the
+standing controller) and says whether it needs the ground-truth trunk state (the trot
+controllers do, until the state estimator is wired into the loop).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from stepstone.control.standing import StandingController
 from stepstone.errors import ConfigError
+from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import Controller
 
-CONTROLLERS: dict[str, Callable[[], Controller]] = {
-    "stand": StandingController,
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    make: Callable[[VelocityCommand], Controller]
+    needs_oracle: bool
+    description: str
+
+
+def _trot(mpc: str) -> Callable[[VelocityCommand], Controller]:
+    def make(command: VelocityCommand) -> Controller:
+        from stepstone.control.trot import TrotController, TrotControllerConfig
+
+        return TrotController(TrotControllerConfig(mpc=mpc, command=command))
+
+    return make
+
+
+CONTROLLERS: dict[str, ControllerEntry] = {
+    "stand": ControllerEntry(
+        lambda _command: StandingController(), False, "joint PD to the nominal stance"
+    ),
+    "gvmpc": ControllerEntry(
+        _trot("gvmpc"), True, "trot: geometric variational MPC + Bézier swing legs"
+    ),
+    "convex": ControllerEntry(
+        _trot("convex"), True, "trot: Jacobian-linearized convex MPC + Bézier swing legs"
+    ),
 }
 
 
-def make_controller(name: str) -> Controller:
-    """A fresh controller registered under ``name`` (see ``CONTROLLERS``)."""
+def controller_entry(name: str) -> ControllerEntry:
     try:
-        factory = CONTROLLERS[name]
+        return CONTROLLERS[name]
     except KeyError:
         raise ConfigError(
             f"controller={name!r} is not known: choose one of {', '.join(sorted(CONTROLLERS))}"
         ) from None
-    return factory()
+
+
+def make_controller(name: str, command: VelocityCommand | None = None) -> Controller:
+    """A fresh controller registered under ``name`` (see ``CONTROLLERS``)."""
+    return controller_entry(name).make(command or VelocityCommand())

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from stepstone.control.registry import make_controller
+from stepstone.control.registry import controller_entry
 from stepstone.errors import ConfigError
+from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.plots import plot_run
 from stepstone.sim.types import Outcome
@@ -23,6 +24,7 @@ class RunSpec:
 
     terrain: TerrainConfig = field(default_factory=lambda: TerrainConfig(kind="random", seed=0))
     controller: str = "stand"
+    command: VelocityCommand = field(default_factory=VelocityCommand)
     world: WorldConfig = field(default_factory=WorldConfig)
     run: RunConfig = field(default_factory=RunConfig)
     video: bool = True
@@ -46,11 +48,16 @@ def run_to_folder(spec: RunSpec, out_dir: str | Path) -> RunReport:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"out_dir={str(out)!r} exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
+    entry = controller_entry(spec.controller)
+    if entry.needs_oracle and not spec.world.oracle:
+        # The trot controllers read the trunk state from ground truth until the
+        # estimator is in the loop; say so in the saved config rather than fail.
+        spec = replace(spec, world=replace(spec.world, oracle=True))
     (out / "config.json").write_text(json.dumps(spec.to_dict(), indent=2, default=str))
     terrain = make_terrain(spec.terrain)
     plot_terrain(terrain, out / "terrain.png")
     world = World(terrain, spec.world)
-    controller = make_controller(spec.controller)
+    controller = entry.make(spec.command)
     recorder, note = (None, "video not requested")
     if spec.video:
         recorder, note = VideoRecorder.create(world, out / "video.mp4")
