@@ -276,7 +276,7 @@ class ConvexMpc:
         x_ref[:, 2] = np.unwrap(np.concatenate([[x0[2]], x_ref[:, 2]]))[1:]
         with np.errstate(all="ignore"):  # non-finite data is caught here, not warned about
             ax = self._write_data(problem, x0, x_ref)
-        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(self._l[: NX * N]))):
+        if not (np.isfinite(ax).all() and np.isfinite(self._l[: NX * N]).all()):
             return self._fallback(problem, "non-finite QP data", t0, 0.0)
         try:
             self._solver.update(l=self._l.copy(), u=self._u.copy(), Ax=ax)
@@ -310,7 +310,7 @@ class ConvexMpc:
         res = self._solver.solve(raise_error=False)
         t_solve = time.perf_counter() - ts
         z = np.asarray(res.x, dtype=np.float64)
-        ok = z.shape == (self._nz,) and bool(np.all(np.isfinite(z)))
+        ok = z.shape == (self._nz,) and bool(np.isfinite(z).all())
         return (str(res.info.status) if ok else "non-finite solution"), z, t_solve
 
     def _fallback(self, problem: MpcProblem, reason: str, t0: float, t_solve: float) -> MpcSolution:

@@ -236,7 +236,7 @@ class Gvmpc:
         self.solves += 1
         status = str(result.info.status)
         contact = problem.contact[0]
-        if status in _ACCEPTED and result.x is not None and np.all(np.isfinite(result.x)):
+        if status in _ACCEPTED and result.x is not None and np.isfinite(result.x).all():
             lam = result.x[self._lam(0) : self._lam(0) + 12].reshape(4, 3).copy()
             lam[~contact] = 0.0
             self._last_good = (lam, contact.copy())

@@ -81,7 +81,7 @@ def error_state_log(state: RigidBodyState, ref: RigidBodyState) -> FloatArray:
 
 def _as_delta(delta: npt.ArrayLike) -> FloatArray:
     d = np.asarray(delta, dtype=np.float64)
-    if d.shape != (STATE_DIM,) or not np.all(np.isfinite(d)):
+    if d.shape != (STATE_DIM,) or not np.isfinite(d).all():
         raise ConfigError(f"delta must be a finite array of shape ({STATE_DIM},), got {d}")
     return d
 

@@ -102,7 +102,7 @@ class MpcProblem:
             raise ConfigError("reference needs at least 2 states (N >= 1)")
         if contact.shape != (n, 4):
             raise ConfigError(f"contact must have shape ({n}, 4), got {contact.shape}")
-        if feet.shape != (n, 4, 3) or not np.all(np.isfinite(feet)):
+        if feet.shape != (n, 4, 3) or not np.isfinite(feet).all():
             raise ConfigError(f"p_feet_world must be finite with shape ({n}, 4, 3)")
         object.__setattr__(self, "contact", contact)
         object.__setattr__(self, "p_feet_world", feet)

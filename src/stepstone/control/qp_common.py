@@ -34,7 +34,7 @@ def _contact_frame(R_world_contact: npt.ArrayLike | None) -> FloatArray:
     if R_world_contact is None:
         return np.eye(3)
     R = np.asarray(R_world_contact, dtype=np.float64)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+    if R.shape != (3, 3) or not np.isfinite(R).all():
         raise ConfigError(f"R_world_contact must be a finite (3, 3) rotation, got {R.shape}")
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
         raise ConfigError("R_world_contact must be orthonormal (columns t1, t2, n)")

@@ -46,7 +46,7 @@ def _frozen(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArr
     arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != shape:
         raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ConfigError(f"{name} must be finite, got {arr.tolist()}")
     arr.setflags(write=False)
     return arr

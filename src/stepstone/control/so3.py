@@ -40,7 +40,7 @@ def _as_vec3(name: str, value: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (3,):
         raise ConfigError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ConfigError(f"{name} must be finite, got {arr}")
     return arr
 
@@ -49,7 +49,7 @@ def _as_mat3(name: str, value: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (3, 3):
         raise ConfigError(f"{name} must have shape (3, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ConfigError(f"{name} must be finite, got {arr}")
     return arr
 

@@ -33,7 +33,7 @@ def clip_torques(
 ) -> tuple[FloatArray, BoolArray]:
     """Clip joint torques to ±limit_nm; returns (clipped torques, mask of saturated joints)."""
     t = np.asarray(tau, dtype=np.float64)
-    if not np.all(np.isfinite(t)):
+    if not np.isfinite(t).all():
         raise ConfigError(f"torques must be finite, got {t!r}")
     clipped = np.clip(t, -limit_nm, limit_nm)
     return clipped, np.abs(t) > limit_nm
@@ -62,7 +62,7 @@ def stance_torques(
         ("R_world_body", R, (3, 3)),
         ("forces_world", f, (4, 3)),
     ):
-        if arr.shape != shape or not np.all(np.isfinite(arr)):
+        if arr.shape != shape or not np.isfinite(arr).all():
             raise ConfigError(f"{name} must be finite with shape {shape}, got {arr.shape}")
     if c.shape != (4,):
         raise ConfigError(f"contact must have shape (4,), got {c.shape}")

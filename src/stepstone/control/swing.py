@@ -45,7 +45,7 @@ _BINOM3 = np.array([1.0, 3.0, 3.0, 1.0])
 
 def _vec3(name: str, value: npt.ArrayLike) -> FloatArray:
     arr = np.array(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (3,) or not np.isfinite(arr).all():
         raise ConfigError(f"{name} must be a finite (3,) vector, got {value!r}")
     return arr
 
@@ -119,8 +119,10 @@ class SwingTrajectory:
 
 
 def _gains(name: str, value: npt.ArrayLike) -> FloatArray:
-    g = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,)).copy()
-    if not np.all(np.isfinite(g)) or np.any(g < 0.0):
+    g = np.asarray(value, dtype=np.float64)
+    if g.shape != (3,):
+        g = np.broadcast_to(g, (3,)).copy()
+    if not (np.isfinite(g).all() and g.min() >= 0.0):
         raise ConfigError(f"{name} must be 3 finite non-negative gains, got {value!r}")
     return g
 
@@ -166,7 +168,7 @@ def swing_torques(
     none: the paper's pure PD).
     """
     J = np.asarray(J_body, dtype=np.float64)
-    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+    if J.shape != (3, 3) or not np.isfinite(J).all():
         raise ConfigError(f"J_body must be a finite (3, 3) matrix, got shape {J.shape}")
     e_p = _vec3("p_foot_body", p_foot_body) - _vec3("p_des_body", p_des_body)
     e_v = _vec3("v_foot_body", v_foot_body) - _vec3("v_des_body", v_des_body)
@@ -190,7 +192,7 @@ def world_to_body_target(
     v_body = Rᵀ(v_w − v_base) − ω_body × p_body (the rate of change of p_body).
     """
     R = np.asarray(R_world_body, dtype=np.float64)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+    if R.shape != (3, 3) or not np.isfinite(R).all():
         raise ConfigError(f"R_world_body must be a finite (3, 3) matrix, got shape {R.shape}")
     p_body = R.T @ (_vec3("p_des_world", p_des_world) - _vec3("p_base_world", p_base_world))
     v_rel = R.T @ (_vec3("v_des_world", v_des_world) - _vec3("v_base_world", v_base_world))

@@ -72,7 +72,7 @@ class TrotControllerConfig:
     trot: TrotConfig = field(default_factory=TrotConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
     command: VelocityCommand = field(default_factory=VelocityCommand)
-    mpc_period_s: float = 0.01
+    mpc_period_s: float = 0.02  # 50 Hz: tracks as well as 100 Hz (measured) at half the cost
     raibert_gain_s: float = 0.03
     # Integral action on the planar velocity error (1/s): the reference velocity is the
     # command plus this gain times the integrated error, which removes the steady lag
@@ -112,6 +112,8 @@ class TrotController:
         self._forces = np.zeros((4, 3))
         self._swings: list[SwingTrajectory | None] = [None] * 4
         self._footholds = np.zeros((4, 3))
+        self._kp = np.array(cfg.swing.kp, dtype=np.float64)
+        self._kd = np.array(cfg.swing.kd, dtype=np.float64)
         self._t0 = 0.0
         self._next_mpc_s = 0.0
         self._desired_yaw = 0.0
@@ -272,4 +274,4 @@ class TrotController:
             p_des_w, v_des_w, base.p_world, base.v_world, base.R_world_body, base.omega_body
         )
         v_foot_body = J_leg @ dq[3 * leg : 3 * leg + 3]
-        return swing_torques(J_leg, p_foot_body, v_foot_body, p_des_b, v_des_b, cfg.kp, cfg.kd)
+        return swing_torques(J_leg, p_foot_body, v_foot_body, p_des_b, v_des_b, self._kp, self._kd)

@@ -187,7 +187,7 @@ def horizon_foot_positions(
     now = np.asarray(p_feet_now_world, dtype=np.float64)
     planned = np.asarray(footholds_world, dtype=np.float64)
     for name, arr in (("p_feet_now_world", now), ("footholds_world", planned)):
-        if arr.shape != (4, 3) or not np.all(np.isfinite(arr)):
+        if arr.shape != (4, 3) or not np.isfinite(arr).all():
             raise ConfigError(f"{name} must be finite with shape (4, 3), got {arr.shape}")
     steps = schedule.horizon_contacts(t_s, n_steps, dt_s, sample_fraction)  # validates
     t_k = t_s + (np.arange(len(steps)) + sample_fraction) * dt_s

@@ -30,7 +30,7 @@ class LegKinematics:
 
     def _pose(self, q_joints: FloatArray) -> None:
         q = np.asarray(q_joints, dtype=np.float64)
-        if q.shape != (a1.N_JOINTS,) or not np.all(np.isfinite(q)):
+        if q.shape != (a1.N_JOINTS,) or not np.isfinite(q).all():
             raise ConfigError(f"q_joints must be 12 finite joint angles, got {q!r}")
         if self._q_posed is not None and np.array_equal(q, self._q_posed):
             return

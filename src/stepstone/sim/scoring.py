@@ -50,8 +50,8 @@ class TrialMonitor:
         self.config = config or ScoringConfig()
         m = world.model
         fall_body_ids = {m.body(name).id for name in _FALL_BODIES}
-        self._fall_geoms = np.array(
-            [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in fall_body_ids]
+        self._is_fall_geom = np.array(
+            [int(m.geom_bodyid[g]) in fall_body_ids for g in range(m.ngeom)]
         )
         self._x0 = float(world.data.qpos[0])
         self._top_z = float(max(b.top_z for b in world.terrain.boxes))
@@ -89,7 +89,7 @@ class TrialMonitor:
         if max(abs(roll), abs(pitch)) > cfg.max_tilt_rad:
             return OutcomeKind.FALL, f"tilt too large (roll {roll:.2f}, pitch {pitch:.2f} rad)"
         touching = self.world.contact_geom_pairs()[:, 0]
-        hit = touching[np.isin(touching, self._fall_geoms)]
+        hit = touching[self._is_fall_geom[touching]]
         if hit.size:
             name = self.world.model.geom(int(hit[0])).name
             return OutcomeKind.FALL, f"{name} touched the environment"

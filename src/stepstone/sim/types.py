@@ -23,7 +23,7 @@ def _checked(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != shape:
         raise SensorError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise SensorError(f"{name} contains NaN or inf: {arr}")
     return arr
 

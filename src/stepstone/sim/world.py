@@ -88,12 +88,12 @@ class World:
         tau = np.asarray(torques, dtype=np.float64)
         if tau.shape != (a1.N_JOINTS,):
             raise SimulationError(f"torques must have shape (12,), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise SimulationError(f"torques contain NaN or inf: {tau}")
         self.data.ctrl[:] = tau  # MuJoCo clips to ctrlrange = +-MOTOR_TORQUE_LIMIT_NM
         for _ in range(n_substeps):
             mujoco.mj_step(self.model, self.data)
-        if not np.all(np.isfinite(self.data.qpos)):
+        if not np.isfinite(self.data.qpos).all():
             raise SimulationError(f"simulation diverged at t={self.t_s:.4f} s")
         return self.readings()
 

@@ -1,17 +1,27 @@
 """Terrain configuration: one frozen dataclass with documented defaults and validation.
 
-All lengths in metres, angles in radians. World frame: z up, x forward (direction of
-travel), y left. The robot spawns at world (0, 0) on the start platform, facing +x; every
-steppable top face is at z = 0.
+All lengths in metres, angles in radians except ``slope_deg`` (degrees, as a slope is
+usually quoted; the name says so). World frame: z up, x forward (direction of travel), y
+left. The robot spawns at world (0, 0) on the start platform, facing +x; every steppable
+top face is at z = 0, except on ``slope``, whose inclined plane passes through z = 0 at
+x = 0 and rises along +x.
+
+``TERRAIN_KINDS`` are the paper's four kinds (the default set that campaigns, tests and
+benchmarks sweep); ``ALL_TERRAIN_KINDS`` adds the kinds beyond the paper (``slope``) and
+is what :class:`TerrainConfig` accepts.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from stepstone.errors import ConfigError, check_choice, check_range
 
 TERRAIN_KINDS: tuple[str, ...] = ("aligned", "staggered", "random", "flat")
+"""The paper's terrain kinds (Sec. V), the default set to sweep."""
+ALL_TERRAIN_KINDS: tuple[str, ...] = (*TERRAIN_KINDS, "slope")
+"""Every kind :func:`make_terrain` builds: the paper's four plus ``slope``."""
 
 BLOCK_LENGTH_M = 0.1524
 """Short side of the paper's 6 × 16 inch concrete block (6 in), m."""
@@ -41,7 +51,8 @@ class TerrainConfig:
         kind: ``"aligned"`` (one block per row, long side across, left and right legs see
             the same gaps), ``"staggered"`` (a left lane y > 0 and a right lane y < 0 with
             independent gaps), ``"random"`` (rows of blocks in random orientation with
-            random lateral offsets) or ``"flat"`` (the ground alone).
+            random lateral offsets), ``"flat"`` (the ground alone) or ``"slope"`` (an
+            inclined plane rising along +x, not one of the paper's kinds).
         seed: seed of ``numpy.random.default_rng``; same seed ⇒ identical terrain. ≥ 0.
         gap_min_m: smallest gap between consecutive blocks along x, m. Allowed [0, 0.5].
         gap_max_m: largest gap, m. Allowed [0, 0.5] and ≥ ``gap_min_m``. Gaps are drawn
@@ -63,8 +74,11 @@ class TerrainConfig:
             Allowed [0, 0.1].
         random_along_prob: probability that a ``random`` row is a pair of blocks with the
             long side along x (else one block with the long side across). Allowed [0, 1].
-        flat_length_m: for ``flat``, the x at which the goal region begins (the goal
-            distance from the spawn point), m. Allowed [0.5, 100].
+        flat_length_m: for ``flat`` and ``slope``, the x at which the goal region begins
+            (the goal distance from the spawn point, measured horizontally), m.
+            Allowed [0.5, 100].
+        slope_deg: for ``slope``, the inclination of the plane (rising along +x), degrees.
+            Allowed [0, 30]; ignored by the other kinds.
         friction: sliding friction coefficient of every terrain geom. Allowed [0.05, 2].
     """
 
@@ -85,9 +99,10 @@ class TerrainConfig:
     random_along_prob: float = 0.5
     flat_length_m: float = 3.0
     friction: float = 0.8
+    slope_deg: float = 15.0
 
     def __post_init__(self) -> None:
-        check_choice("kind", self.kind, TERRAIN_KINDS)
+        check_choice("kind", self.kind, ALL_TERRAIN_KINDS)
         _check_int("seed", self.seed, 0, _MAX_SEED)
         check_range("gap_min_m", self.gap_min_m, 0.0, 0.5)
         check_range("gap_max_m", self.gap_max_m, 0.0, 0.5)
@@ -116,11 +131,17 @@ class TerrainConfig:
         check_range("random_along_prob", self.random_along_prob, 0.0, 1.0)
         check_range("flat_length_m", self.flat_length_m, 0.5, 100.0)
         check_range("friction", self.friction, 0.05, 2.0)
+        check_range("slope_deg", self.slope_deg, 0.0, 30.0)
 
     @property
     def pit_depth(self) -> float:
         """Depth of the pit floor below the top faces, m (``pit_depth_m`` resolved)."""
         return self.block_height_m if self.pit_depth_m is None else float(self.pit_depth_m)
+
+    @property
+    def slope_rad(self) -> float:
+        """Inclination of the ``slope`` plane, rad (``slope_deg`` in radians)."""
+        return math.radians(self.slope_deg)
 
     @property
     def start_back_x(self) -> float:

@@ -47,6 +47,16 @@ Kinds:
     [start_front_x_m - start_length_m, flat_length_m + goal_length_m], y ∈
     ±platform_width_m / 2; ``goal_x = flat_length_m``; ``floor_z = 0``.
 
+``slope``
+    An inclined plane z = x·tan(slope_deg) rising along +x, through z = 0 at the spawn
+    point: the robot starts on the slope itself (no level platform). One ``floor`` box
+    named ``slope`` holds its footprint, x ∈ [start_front_x_m - start_length_m,
+    flat_length_m + goal_length_m], y ∈ ±platform_width_m / 2, with ``top_z = 0`` (the
+    height at x = 0) and ``Terrain.slope_rad`` the tilt; in MuJoCo it is a tilted box
+    ``block_height_m`` thick. ``goal_x = flat_length_m`` (horizontal distance up the
+    slope); the ground plane, ``floor_z``, is at the height of the slope's low edge.
+    Nothing is random.
+
 Randomness only through ``numpy.random.default_rng(config.seed)``: the same config gives
 the same Terrain, bit for bit.
 """
@@ -180,10 +190,33 @@ def _flat(cfg: TerrainConfig) -> Terrain:
     )
 
 
+def _slope(cfg: TerrainConfig) -> Terrain:
+    x0, x1 = cfg.start_back_x, cfg.flat_length_m + cfg.goal_length_m
+    slope = Box(
+        name="slope",
+        kind="floor",
+        center_xy=(0.5 * (x0 + x1), 0.0),
+        size_xy=(x1 - x0, cfg.platform_width_m),
+        yaw_rad=0.0,
+        top_z=_TOP_Z,
+        height_m=cfg.block_height_m,
+    )
+    return Terrain(
+        config=cfg,
+        boxes=(slope,),
+        floor_z=_TOP_Z + x0 * math.tan(cfg.slope_rad),
+        goal_x=cfg.flat_length_m,
+        length_x=x1,
+        slope_rad=cfg.slope_rad,
+    )
+
+
 def make_terrain(config: TerrainConfig) -> Terrain:
     """Build the course ``config`` describes; the same config gives an identical Terrain."""
     if config.kind == "flat":
         return _flat(config)
+    if config.kind == "slope":
+        return _slope(config)
     rng = np.random.default_rng(config.seed)
     build = {"aligned": _aligned, "staggered": _staggered, "random": _random}[config.kind]
     stones, goal_x = build(config, rng)

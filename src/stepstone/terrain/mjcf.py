@@ -5,6 +5,9 @@ Every geom is a child of ``<worldbody>`` (static), in visual/collision group 0, 
 that keeps the defaults), ``condim="3"`` and sliding friction from the config. Box
 orientation is written as a quaternion, so the result does not depend on the
 ``<compiler angle=...>`` setting. No assets (textures, materials) are used.
+
+A ``slope`` course is one tilted box (:func:`slope_geom_xml`): a ramp ``height_m`` thick
+whose top face is the inclined plane over the Box's footprint.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
+from stepstone.errors import ConfigError
 from stepstone.terrain.box import Box
 
 CONTYPE = 1
@@ -74,4 +78,30 @@ def plane_geom_xml(
     return (
         f'<geom name="{FLOOR_GEOM_NAME}" type="plane" pos="{_vec(pos)}" size="{_vec(size)}" '
         f"{_common(friction, rgba)}/>"
+    )
+
+
+def slope_geom_xml(box: Box, slope_rad: float, friction: float) -> str:
+    """One tilted ``<geom type="box">`` whose top face is the plane
+    z = ``box.top_z`` + x·tan(``slope_rad``) over ``box``'s footprint (its xy projection).
+
+    The box is pitched about world y so that its top face rises along +x, and is
+    ``box.height_m`` thick perpendicular to that face. Its +x end face leans out beyond the
+    footprint's +x edge (by ``height_m``·sin(slope_rad)), below the top face; its side
+    faces are vertical. ``box.yaw_rad`` must be 0 (the slope rises along world x).
+    """
+    if box.yaw_rad != 0.0:
+        raise ConfigError(f"slope box {box.name!r}: yaw_rad={box.yaw_rad!r}, allowed 0")
+    c, s = math.cos(slope_rad), math.sin(slope_rad)
+    half_t = 0.5 * box.height_m
+    cx, cy = box.center_xy
+    top_center_z = box.top_z + cx * math.tan(slope_rad)
+    # Centre = top-face centre minus half the thickness along the face normal (-s, 0, c).
+    pos = (cx + half_t * s, cy, top_center_z - half_t * c)
+    size = (0.5 * box.size_xy[0] / c, 0.5 * box.size_xy[1], half_t)
+    # Rotation about +y by -slope_rad maps the box's x axis to (cos, 0, sin): uphill along +x.
+    quat = (math.cos(0.5 * slope_rad), 0.0, -math.sin(0.5 * slope_rad), 0.0)
+    return (
+        f'<geom name="{box.name}" type="box" pos="{_vec(pos)}" size="{_vec(size)}" '
+        f'quat="{_vec(quat)}" {_common(friction, RGBA_GROUND)}/>'
     )
