@@ -243,14 +243,15 @@ def print_legend(trials: list[Trial], serial: bool) -> None:
     lo, hi = tr.settle_s, tr.settle_s + tr.window_s
     per = f"per {WINDOW_NOMINAL_S:g} s"
     how = "one trial at a time (--serial)" if serial else "2 trials in parallel on 2 cores"
+    pool = "" if serial else " (ProcessPoolExecutor(max_workers=2))"
     lines = (
-        f"err: forward speed (trunk velocity in the heading frame of the measured yaw) minus",
+        "err: forward speed (trunk velocity in the heading frame of the measured yaw) minus",
         f"     the command over t = {lo:g}..{hi:g} s (after {lo:g} s settling): signed mean",
         "     (< 0: slow), |mean| and RMS (the RMS includes the stride's ripple)",
         f"hdg: heading drift, unwrapped yaw change minus commanded yaw rate x time, {per}",
         f"lat: lateral drift, integral of the heading-frame lateral velocity, {per}",
-        f"RTF: simulated s per wall s of run_trial, log on, measured with {how}",
-        "     (pool: ProcessPoolExecutor(max_workers=2); other users' load shares the cores)",
+        f"RTF: simulated s per wall s of run_trial, log on, measured with {how}{pool};",
+        "     other processes on the machine share the cores too (see the load average)",
         "ctrl: controller.step per control step (500 Hz control, MPC every 10 ms);",
         "step: whole loop per control step (controller + 2 x 1 ms physics + sensing + log)",
         "solve/upd: closed-loop median MPC QP solve / full update (linearise + update + solve)",

@@ -58,6 +58,29 @@ def static_forces(params: RigidBodyParams, contact: np.ndarray) -> FloatArray:
     return forces
 
 
+def _structural_masks() -> dict[str, np.ndarray]:
+    """Which entries of each constraint block can be nonzero (the rest are left out)."""
+    top = np.eye(6, dtype=bool)
+    top[0:3, 3:6] = np.eye(3, dtype=bool)
+    rot = np.zeros((6, 6), dtype=bool)
+    rot[0:3, :] = True  # η row: ΔRᵀ and the η-ω block
+    rot[3:6, 3:6] = True  # ω row: a_ω
+    grasp = np.zeros((6, 12), dtype=bool)
+    fric = np.zeros((16, 12), dtype=bool)
+    uni = np.zeros((4, 12), dtype=bool)
+    for i in range(4):
+        grasp[0:3, 3 * i : 3 * i + 3] = np.eye(3, dtype=bool)  # force rows
+        grasp[3:6, 3 * i : 3 * i + 3] = True  # moment rows: Rᵀ (p_i − p)^
+        fric[4 * i : 4 * i + 2, [3 * i, 3 * i + 2]] = True  # ±λx − μ λz
+        fric[4 * i + 2 : 4 * i + 4, [3 * i + 1, 3 * i + 2]] = True  # ±λy − μ λz
+        uni[i, 3 * i + 2] = True
+    eye = {f"eye{n}": np.eye(n, dtype=bool) for n in (3, 6, 12)}
+    return {"top": top, "rot": rot, "grasp": grasp, "fric": fric, "uni": uni, **eye}
+
+
+_MASKS = _structural_masks()
+
+
 class Gvmpc:
     """GVMPC stance-force controller.  Satisfies :class:`~stepstone.control.mpc_types.StanceMpc`."""
 
@@ -116,22 +139,23 @@ class Gvmpc:
 
     def _build_pattern(self) -> None:
         pat, N, M = self._pattern, self._N, self._M
-        init = pat.block(0, 0, 12, 12)
+        m = _MASKS
+        init = pat.block(0, 0, 12, 12, m["eye12"])
         row = 12
         top, rot, bf, bt, nxt = [], [], [], [], []
         for k in range(N):
-            top.append(pat.block(row, self._x(k), 6, 6))  # A[0:6, 0:6]: p, v rows
-            rot.append(pat.block(row + 6, self._x(k) + 6, 6, 6))  # A[6:12, 6:12]: R, w rows
-            bf.append(pat.block(row + 3, self._dF(k), 3, 3))  # B[3:6, 0:3]
+            top.append(pat.block(row, self._x(k), 6, 6, m["top"]))  # A[0:6, 0:6]: p, v rows
+            rot.append(pat.block(row + 6, self._x(k) + 6, 6, 6, m["rot"]))  # A[6:12, 6:12]
+            bf.append(pat.block(row + 3, self._dF(k), 3, 3, m["eye3"]))  # B[3:6, 0:3]
             bt.append(pat.block(row + 9, self._dF(k) + 3, 3, 3))  # B[9:12, 3:6]
-            nxt.append(pat.block(row, self._x(k + 1), 12, 12))  # -I
+            nxt.append(pat.block(row, self._x(k + 1), 12, 12, m["eye12"]))  # -I
             row += 12
-        grasp = [pat.block(row + 6 * j, self._lam(j), 6, 12) for j in range(M)]
-        minus_dF = [pat.block(row + 6 * j, self._dF(j), 6, 6) for j in range(M)]
+        grasp = [pat.block(row + 6 * j, self._lam(j), 6, 12, m["grasp"]) for j in range(M)]
+        minus_dF = [pat.block(row + 6 * j, self._dF(j), 6, 6, m["eye6"]) for j in range(M)]
         row += 6 * M
-        fric = [pat.block(row + 16 * j, self._lam(j), 16, 12) for j in range(M)]
+        fric = [pat.block(row + 16 * j, self._lam(j), 16, 12, m["fric"]) for j in range(M)]
         row += 16 * M
-        uni = [pat.block(row + 4 * j, self._lam(j), 4, 12) for j in range(M)]
+        uni = [pat.block(row + 4 * j, self._lam(j), 4, 12, m["uni"]) for j in range(M)]
         pat.freeze()
         offsets, sizes = pat.offsets(), pat.block_sizes()
 
@@ -144,16 +168,16 @@ class Gvmpc:
         self._i_fric, self._i_uni = idx(fric), idx(uni)
 
     def _fill_constant_values(self) -> None:
-        cfg, params, v = self.config, self.params, self._values
+        cfg, params, v, m = self.config, self.params, self._values, _MASKS
         dt, mu = cfg.dt_s, cfg.friction_mu
         top = np.eye(6)
         top[0:3, 3:6] = dt * np.eye(3)
-        v[self._i_init] = np.eye(12).ravel()
-        v[self._i_top] = top.ravel()
-        v[self._i_bf] = (dt / params.mass_kg * np.eye(3)).ravel()
+        v[self._i_init] = np.eye(12)[m["eye12"]]
+        v[self._i_top] = top[m["top"]]
+        v[self._i_bf] = (dt / params.mass_kg * np.eye(3))[m["eye3"]]
         v[self._i_bt] = (dt * params.inertia_inv_body).ravel()
-        v[self._i_next] = (-np.eye(12)).ravel()
-        v[self._i_minus_dF] = (-np.eye(6)).ravel()
+        v[self._i_next] = -np.eye(12)[m["eye12"]]
+        v[self._i_minus_dF] = -np.eye(6)[m["eye6"]]
         fric = np.zeros((16, 12))
         uni = np.zeros((4, 12))
         for i in range(4):
@@ -164,8 +188,8 @@ class Gvmpc:
                 [0, -1, -mu],
             ]
             uni[i, 3 * i + 2] = 1.0
-        v[self._i_fric] = fric.ravel()
-        v[self._i_uni] = uni.ravel()
+        v[self._i_fric] = fric[m["fric"]]
+        v[self._i_uni] = uni[m["uni"]]
 
     def _cost_matrix(self) -> sp.csc_matrix:
         cfg = self.config
@@ -191,9 +215,8 @@ class Gvmpc:
         w = np.array([r.omega_body for r in ref])
         err = error_state_log if cfg.linearization == "exact" else error_state
         self._l[0:12] = self._u[0:12] = err(problem.state, ref[0])
-        self._values[self._i_rot] = rotation_blocks(params, w[:N], dt, cfg.linearization).reshape(
-            N, 36
-        )
+        rot = rotation_blocks(params, w[:N], dt, cfg.linearization)
+        self._values[self._i_rot] = rot[:, _MASKS["rot"]]
         # Reference wrench F^d_k (inverts the discrete velocity updates) and residual c_k.
         inertia = params.inertia_body
         dR = so3_batch.exp(dt * w[:N])
@@ -212,7 +235,7 @@ class Gvmpc:
         G = np.zeros((M, 6, 4, 3))
         G[:, 0:3] = np.eye(3)[None, :, None, :]
         G[:, 3:6] = np.einsum("mji,mfjk->mifk", R_g, so3_batch.hat(arms))
-        self._values[self._i_grasp] = G.reshape(M, 72)
+        self._values[self._i_grasp] = G.reshape(M, 6, 12)[:, _MASKS["grasp"]]
         wrench = np.concatenate([f_d[:M], tau_d[:M]], axis=1)
         self._l[self._rows_wrench] = self._u[self._rows_wrench] = wrench
         self._u[self._rows_uni] = problem.contact[:M] * cfg.max_normal_force_n

@@ -26,12 +26,22 @@ class FixedPattern:
         self._perm: NDArray[np.int64] | None = None
         self._matrix: sp.csc_matrix | None = None
 
-    def block(self, row0: int, col0: int, n_rows: int, n_cols: int) -> int:
-        """Reserve a dense n_rows x n_cols block at (row0, col0); return its index."""
+    def block(
+        self, row0: int, col0: int, n_rows: int, n_cols: int, mask: np.ndarray | None = None
+    ) -> int:
+        """Reserve an n_rows x n_cols block at (row0, col0); return its index.
+
+        ``mask`` (bool, n_rows x n_cols) keeps only the structurally nonzero entries
+        (fewer nonzeros make OSQP's factorisation and iterations cheaper); values for a
+        masked block are its entries where ``mask`` is true, in row-major order.
+        """
         r, c = np.meshgrid(np.arange(n_rows), np.arange(n_cols), indexing="ij")
-        self._rows.append((row0 + r).ravel())
-        self._cols.append((col0 + c).ravel())
-        self._sizes.append(n_rows * n_cols)
+        keep = np.ones((n_rows, n_cols), dtype=bool) if mask is None else np.asarray(mask, bool)
+        if keep.shape != (n_rows, n_cols):
+            raise ValueError(f"mask shape {keep.shape} != block shape {(n_rows, n_cols)}")
+        self._rows.append((row0 + r)[keep])
+        self._cols.append((col0 + c)[keep])
+        self._sizes.append(int(keep.sum()))
         return len(self._sizes) - 1
 
     def freeze(self) -> None:

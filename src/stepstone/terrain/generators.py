@@ -54,7 +54,9 @@ Kinds:
     flat_length_m + goal_length_m], y ∈ ±platform_width_m / 2, with ``top_z = 0`` (the
     height at x = 0) and ``Terrain.slope_rad`` the tilt; in MuJoCo it is a tilted box
     ``block_height_m`` thick. ``goal_x = flat_length_m`` (horizontal distance up the
-    slope); the ground plane, ``floor_z``, is at the height of the slope's low edge.
+    slope); the ground plane, ``floor_z``, is ``block_height_m`` below the slope's low
+    (-x) edge, so the ramp stands on it there as the stones stand on the pit floor (and
+    at 0° the plane does not coincide with the face).
     Nothing is random.
 
 Randomness only through ``numpy.random.default_rng(config.seed)``: the same config gives
@@ -204,7 +206,7 @@ def _slope(cfg: TerrainConfig) -> Terrain:
     return Terrain(
         config=cfg,
         boxes=(slope,),
-        floor_z=_TOP_Z + x0 * math.tan(cfg.slope_rad),
+        floor_z=_TOP_Z + x0 * math.tan(cfg.slope_rad) - cfg.block_height_m,
         goal_x=cfg.flat_length_m,
         length_x=x1,
         slope_rad=cfg.slope_rad,

@@ -46,8 +46,8 @@ class Terrain:
             inclined face's footprint (its xy projection) and whose ``top_z`` is the
             face's height at x = 0 (a Box only models horizontal faces; the tilt is
             ``slope_rad``).
-        floor_z: world height of the pit floor (0 for flat; for slope the height of the
-            inclined face's low, -x edge, where the ground plane meets it), m.
+        floor_z: world height of the pit floor (0 for flat; for slope ``block_height_m``
+            below the inclined face's low, -x edge), m.
         goal_x: x where the goal platform (for flat and slope: the goal region) begins, m.
         length_x: x where the course ends (the far, +x edge of the goal platform), m.
         slope_rad: inclination of every top face, rising along +x: the face of box ``b``
@@ -146,7 +146,7 @@ class Terrain:
         """``<geom/>`` elements (one per line) to paste inside ``<worldbody>``.
 
         The first is the plane ``"floor"`` at ``floor_z`` (for flat, the ground at z = 0;
-        for slope, the ground at the foot of the ramp); then one static box per Box of
+        for slope, the ground below the foot of the ramp); then one static box per Box of
         kind start/stone/goal, named like the Box; for slope instead one tilted box named
         ``"slope"`` (see :func:`stepstone.terrain.mjcf.slope_geom_xml`).
         """
