@@ -41,8 +41,8 @@ import scipy.sparse as sp
 from stepstone.control import so3_batch
 from stepstone.control.linearization import error_state, error_state_log, rotation_blocks
 from stepstone.control.mpc_types import FloatArray, MpcConfig, MpcProblem, MpcSolution
+from stepstone.control.qp_common import CscPattern, SparseBuilder
 from stepstone.control.rigid_body import RigidBodyParams
-from stepstone.control.sparse_pattern import FixedPattern
 from stepstone.errors import ConfigError
 
 LAMBDA_REGULARIZATION = 1e-4  # alpha, per N^2: a unique force split, and faster OSQP convergence
@@ -74,8 +74,8 @@ def _structural_masks() -> dict[str, np.ndarray]:
         fric[4 * i : 4 * i + 2, [3 * i, 3 * i + 2]] = True  # ±λx − μ λz
         fric[4 * i + 2 : 4 * i + 4, [3 * i + 1, 3 * i + 2]] = True  # ±λy − μ λz
         uni[i, 3 * i + 2] = True
-    eye = {f"eye{n}": np.eye(n, dtype=bool) for n in (3, 6, 12)}
-    return {"top": top, "rot": rot, "grasp": grasp, "fric": fric, "uni": uni, **eye}
+    eye12 = np.eye(12, dtype=bool)
+    return {"top": top, "rot": rot, "grasp": grasp, "fric": fric, "uni": uni, "eye12": eye12}
 
 
 _MASKS = _structural_masks()
@@ -100,9 +100,8 @@ class Gvmpc:
         self._row_fric = 12 + 12 * N + 6 * self._M
         self._rows_uni = self._row_fric + 16 * self._M + 4 * np.arange(self._M)[:, None]
         self._rows_uni = self._rows_uni + np.arange(4)
-        self._pattern = FixedPattern(n_rows, n_var)
-        self._build_pattern()
-        self._values = np.zeros(self._pattern.n_values)
+        self._pattern = self._build_pattern((n_rows, n_var))
+        self._values = np.zeros(self._pattern.nnz)
         self._fill_constant_values()
         self._q = np.zeros(n_var)
         self._l = np.zeros(n_rows)
@@ -112,7 +111,7 @@ class Gvmpc:
         self._solver.setup(
             P=self._cost_matrix(),
             q=self._q,
-            A=self._pattern.csc(self._values),
+            A=self._pattern.matrix(self._values),
             l=self._l,
             u=self._u,
             verbose=False,
@@ -137,35 +136,33 @@ class Gvmpc:
     def _lam(self, j: int) -> int:
         return self._nx + self._nu + 12 * j
 
-    def _build_pattern(self) -> None:
-        pat, N, M = self._pattern, self._N, self._M
-        m = _MASKS
-        init = pat.block(0, 0, 12, 12, m["eye12"])
+    def _build_pattern(self, shape: tuple[int, int]) -> CscPattern:
+        b, N, M, m = SparseBuilder(), self._N, self._M, _MASKS
+        init = b.masked(0, 0, m["eye12"])
         row = 12
         top, rot, bf, bt, nxt = [], [], [], [], []
         for k in range(N):
-            top.append(pat.block(row, self._x(k), 6, 6, m["top"]))  # A[0:6, 0:6]: p, v rows
-            rot.append(pat.block(row + 6, self._x(k) + 6, 6, 6, m["rot"]))  # A[6:12, 6:12]
-            bf.append(pat.block(row + 3, self._dF(k), 3, 3, m["eye3"]))  # B[3:6, 0:3]
-            bt.append(pat.block(row + 9, self._dF(k) + 3, 3, 3))  # B[9:12, 3:6]
-            nxt.append(pat.block(row, self._x(k + 1), 12, 12, m["eye12"]))  # -I
+            top.append(b.masked(row, self._x(k), m["top"]))  # A[0:6, 0:6]: p, v rows
+            rot.append(b.masked(row + 6, self._x(k) + 6, m["rot"]))  # A[6:12, 6:12]
+            bf.append(b.diag(row + 3, self._dF(k), 3))  # B[3:6, 0:3] = dt/m I
+            bt.append(b.dense(row + 9, self._dF(k) + 3, 3, 3))  # B[9:12, 3:6] = dt I^-1
+            nxt.append(b.diag(row, self._x(k + 1), 12))  # -I
             row += 12
-        grasp = [pat.block(row + 6 * j, self._lam(j), 6, 12, m["grasp"]) for j in range(M)]
-        minus_dF = [pat.block(row + 6 * j, self._dF(j), 6, 6, m["eye6"]) for j in range(M)]
+        grasp = [b.masked(row + 6 * j, self._lam(j), m["grasp"]) for j in range(M)]
+        minus_dF = [b.diag(row + 6 * j, self._dF(j), 6) for j in range(M)]
         row += 6 * M
-        fric = [pat.block(row + 16 * j, self._lam(j), 16, 12, m["fric"]) for j in range(M)]
+        fric = [b.masked(row + 16 * j, self._lam(j), m["fric"]) for j in range(M)]
         row += 16 * M
-        uni = [pat.block(row + 4 * j, self._lam(j), 4, 12, m["uni"]) for j in range(M)]
-        pat.freeze()
-        offsets, sizes = pat.offsets(), pat.block_sizes()
+        uni = [b.masked(row + 4 * j, self._lam(j), m["uni"]) for j in range(M)]
 
-        def idx(blocks: list[int]) -> np.ndarray:
-            return np.stack([offsets[b] + np.arange(sizes[b]) for b in blocks])
+        def idx(slices: list[slice]) -> np.ndarray:
+            return np.stack([np.arange(s.start, s.stop) for s in slices])
 
         self._i_init, self._i_top, self._i_rot = idx([init]), idx(top), idx(rot)
         self._i_bf, self._i_bt, self._i_next = idx(bf), idx(bt), idx(nxt)
         self._i_grasp, self._i_minus_dF = idx(grasp), idx(minus_dF)
         self._i_fric, self._i_uni = idx(fric), idx(uni)
+        return b.finalize(shape)
 
     def _fill_constant_values(self) -> None:
         cfg, params, v, m = self.config, self.params, self._values, _MASKS
@@ -174,10 +171,10 @@ class Gvmpc:
         top[0:3, 3:6] = dt * np.eye(3)
         v[self._i_init] = np.eye(12)[m["eye12"]]
         v[self._i_top] = top[m["top"]]
-        v[self._i_bf] = (dt / params.mass_kg * np.eye(3))[m["eye3"]]
+        v[self._i_bf] = dt / params.mass_kg
         v[self._i_bt] = (dt * params.inertia_inv_body).ravel()
-        v[self._i_next] = -np.eye(12)[m["eye12"]]
-        v[self._i_minus_dF] = -np.eye(6)[m["eye6"]]
+        v[self._i_next] = -1.0
+        v[self._i_minus_dF] = -1.0
         fric = np.zeros((16, 12))
         uni = np.zeros((4, 12))
         for i in range(4):
@@ -250,9 +247,7 @@ class Gvmpc:
             raise ConfigError(f"problem horizon {problem.horizon} != MPC horizon {self._N}")
         t0 = time.perf_counter()
         self._update(problem)
-        self._solver.update(
-            q=self._q, Ax=self._pattern.csc_values(self._values), l=self._l, u=self._u
-        )
+        self._solver.update(q=self._q, Ax=self._pattern.data(self._values), l=self._l, u=self._u)
         t1 = time.perf_counter()
         result = self._solver.solve(raise_error=False)
         t2 = time.perf_counter()

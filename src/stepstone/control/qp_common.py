@@ -175,6 +175,15 @@ class SparseBuilder:
         r, c = np.meshgrid(np.arange(n_rows), np.arange(n_cols), indexing="ij")
         return self._add((r.ravel() + row0).astype(np.int64), (c.ravel() + col0).astype(np.int64))
 
+    def masked(self, row0: int, col0: int, mask: npt.ArrayLike) -> slice:
+        """Reserve the entries of a block where ``mask`` (bool, 2-d) is true, row-major.
+
+        For blocks with structural zeros: fewer entries make OSQP's factorisation and
+        iterations cheaper, and the pattern still holds every entry that can be nonzero.
+        """
+        r, c = np.nonzero(np.asarray(mask, dtype=bool))
+        return self._add((r + row0).astype(np.int64), (c + col0).astype(np.int64))
+
     def diag(self, row0: int, col0: int, n: int) -> slice:
         """Reserve the n diagonal entries (row0 + j, col0 + j)."""
         j = np.arange(n, dtype=np.int64)

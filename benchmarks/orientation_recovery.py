@@ -1,0 +1,269 @@
+"""Orientation recovery: GVMPC vs the convex (Jacobian-linearised) baseline from tilted starts.
+
+The paper argues (GVMPC section) that the geometric model "robustly stabilizes the robot
+from a larger set of states" than the Euler-angle, small-roll/pitch linearisation of the
+convex baseline. This benchmark puts both stance MPCs in the same trot controller
+(:class:`stepstone.control.trot.TrotController`, trotting in place, ground-truth state)
+and starts the trunk tilted:
+
+* **flat ground**: an initial tilt of A ∈ {10, 15, 20, 30, 45}° (``--angles``) about a
+  horizontal world axis at azimuth α (the geodesic distance from level on SO(3), i.e. the
+  orientation error the MPC sees). α = 0° is pure roll, 90° pure pitch, 45° both, and
+  both signs of each, so 8 compass directions, plus ``--random-directions`` azimuths drawn
+  from ``numpy.random.default_rng(--seed)``. ``--quick``: 4 directions (+roll, +pitch,
+  -roll-pitch, +roll-pitch), no random ones.
+* **15° slope** (``TerrainConfig(kind="slope", slope_deg=15)``, ``--slope-deg``): the
+  trunk starts parallel to the slope (a robot put down standing on it, all feet on the
+  face) facing heading ψ (0° = uphill, 180° = downhill; the 8 compass headings plus the
+  random ones), so the initial error w.r.t. the controller's level reference is a 15° tilt
+  about an axis that depends on ψ. ``--quick``: ψ ∈ {0, 90, 180}°.
+
+How the tilted start is made: a :class:`TiltedWorld` subclass of ``World`` whose
+``reset()`` does the normal reset, then writes the trunk quaternion (``qpos[3:7]``, wxyz)
+and lowers or raises the trunk so that the lowest foot sphere just touches the surface
+(zero gap, measured along the surface normal), with the joints at the nominal stance and
+zero velocity, and calls ``mj_forward``. ``run_trial`` resets the world itself, so with
+this subclass the readings it hands to ``controller.reset``, the first ``controller.step``
+and the trial monitor all see the tilted state. (A wrapper controller that tilts the
+world in its own ``reset`` would leave the run loop's first readings stale; an
+``on_step`` perturbation would come after the first control step.) Nothing else about
+the world or the controller changes, and both controllers get bit-identical starts.
+
+Recovered = the trial does not end in FALL or FOOT_IN_GAP within ``--duration`` s
+(default 3) AND max(|roll|, |pitch|) < 5° (``--tol-deg``) over the last 0.5 s. Roll and
+pitch are ZYX Euler angles of R_world_body, i.e. measured from *world level*, also on the
+slope: the trot controller's reference orientation is level (roll = pitch = 0 in world,
+whatever the ground), so that is the state a recovered controller holds; measuring from
+the slope plane would count a controller that tracks its reference perfectly as 15° off.
+On the slope the monitor's foot-in-gap check is switched off (``gap_depth_m = 0.5``: it
+measures from z = 0, and there are no gaps; a downhill foot on a 15° face is legitimately
+below z = -4 cm); trunk/thigh contact and the 0.8 rad tilt limit still end a trial as a fall.
+
+Caveat on the slope row: the trot controller (and both MPCs) assume flat ground at z = 0:
+swing targets end at z = foot radius, the MPC's moment arms use foot z = 0, and the
+height reference is world z. On a 15° face the uphill feet land early and the downhill
+ones late, and the MPC is told the wrong contact heights, so the row tests both MPCs under
+the same model mismatch, not orientation control alone.
+
+Each trial builds its own world and controller in a worker process
+(``ProcessPoolExecutor``, ``--workers``, default 2); trials are deterministic.
+
+    python benchmarks/orientation_recovery.py [--quick] [--duration 3] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: the machine is small
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from stepstone.control.trot import MPC_KINDS, TrotController, TrotControllerConfig  # noqa: E402
+from stepstone.robot import a1  # noqa: E402
+from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
+from stepstone.sim.scoring import ScoringConfig  # noqa: E402
+from stepstone.sim.types import FloatArray, OutcomeKind, SensorReadings  # noqa: E402
+from stepstone.sim.world import World, WorldConfig  # noqa: E402
+from stepstone.terrain import Terrain, TerrainConfig, make_terrain  # noqa: E402
+
+ANGLES_DEG = (10.0, 15.0, 20.0, 30.0, 45.0)
+COMPASS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+QUICK_DIRECTIONS_DEG = (0.0, 90.0, 225.0, 315.0)
+QUICK_HEADINGS_DEG = (0.0, 90.0, 180.0)
+SETTLE_WINDOW_S = 0.5
+FALLS = (OutcomeKind.FALL, OutcomeKind.FOOT_IN_GAP)
+
+
+def quat_axis_angle(axis: FloatArray, angle_rad: float) -> FloatArray:
+    """Unit quaternion (w, x, y, z) of a rotation by ``angle_rad`` about unit ``axis``."""
+    u = np.asarray(axis, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    return np.concatenate([[math.cos(0.5 * angle_rad)], math.sin(0.5 * angle_rad) * u])
+
+
+def quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton product a ⊗ b of (w, x, y, z) quaternions (apply b first, then a)."""
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    return out
+
+
+class TiltedWorld(World):
+    """A :class:`World` whose ``reset()`` starts the trunk at ``quat_wxyz`` (see module
+    docstring), its lowest foot just touching the surface, at rest."""
+
+    def __init__(self, terrain: Terrain, config: WorldConfig, quat_wxyz: FloatArray) -> None:
+        self.quat_wxyz = np.asarray(quat_wxyz, dtype=np.float64) / np.linalg.norm(quat_wxyz)
+        super().__init__(terrain, config)  # World.__init__ calls reset()
+
+    def reset(self, q_joints: FloatArray | None = None) -> SensorReadings:
+        super().reset(q_joints)
+        m, d = self.model, self.data
+        d.qpos[3:7] = self.quat_wxyz
+        cos_slope = math.cos(self.terrain.slope_rad)
+        for _ in range(2):  # the second pass only removes rounding
+            mujoco.mj_forward(m, d)
+            feet = d.site_xpos[self._foot_site]
+            ground = self.terrain.top_height(feet[:, :2])
+            gap = (feet[:, 2] - ground) * cos_slope - a1.FOOT_RADIUS_M  # along the normal
+            d.qpos[2] -= float(gap.min()) / cos_slope
+        mujoco.mj_forward(m, d)
+        return self.readings()
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: which MPC, which row of the table, and the start."""
+
+    mpc: str
+    row: str  # e.g. "20°" or "slope 15°"
+    direction_deg: float  # tilt azimuth (flat) or heading (slope)
+    tilt_deg: float
+    slope_deg: float  # 0: flat ground
+    duration_s: float
+    tol_deg: float
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    spec: TrialSpec
+    recovered: bool
+    kind: str
+    reason: str
+    final_tilt_deg: float  # max |roll|, |pitch| over the settle window (nan if it fell)
+    wall_s: float
+
+
+def start_quat(spec: TrialSpec) -> FloatArray:
+    """The trunk's initial orientation for ``spec``."""
+    a = math.radians(spec.direction_deg)
+    if spec.slope_deg > 0.0:
+        # Parallel to the face (rising along +x: about +y by -slope), heading a.
+        q_slope = quat_axis_angle(np.array([0.0, 1.0, 0.0]), -math.radians(spec.slope_deg))
+        return quat_mul(q_slope, quat_axis_angle(np.array([0.0, 0.0, 1.0]), a))
+    axis = np.array([math.cos(a), math.sin(a), 0.0])  # 0: roll, 90: pitch
+    return quat_axis_angle(axis, math.radians(spec.tilt_deg))
+
+
+def run_one(spec: TrialSpec) -> TrialOutcome:
+    """Build a world and a trot controller for ``spec`` and run it (in a worker process)."""
+    t0 = time.perf_counter()
+    if spec.slope_deg > 0.0:
+        terrain = make_terrain(TerrainConfig(kind="slope", slope_deg=spec.slope_deg))
+        scoring = ScoringConfig(gap_depth_m=0.5)  # no gaps; the check measures from z = 0
+    else:
+        terrain = make_terrain(TerrainConfig(kind="flat"))
+        scoring = ScoringConfig()
+    world = TiltedWorld(terrain, WorldConfig(oracle=True), start_quat(spec))
+    controller = TrotController(TrotControllerConfig(mpc=spec.mpc))
+    settle_from = spec.duration_s - SETTLE_WINDOW_S
+    tilts: list[float] = []
+
+    def watch(w: World) -> None:
+        if w.t_s >= settle_from - 1e-9:
+            roll, pitch, _ = w.base_state().roll_pitch_yaw()
+            tilts.append(max(abs(roll), abs(pitch)))
+
+    run = RunConfig(duration_s=spec.duration_s, record=False, scoring=scoring)
+    outcome = run_trial(world, controller, run, on_step=watch).outcome
+    fell = outcome.kind in FALLS
+    final = math.degrees(max(tilts)) if tilts and not fell else math.nan
+    recovered = not fell and bool(tilts) and final < spec.tol_deg
+    return TrialOutcome(
+        spec, recovered, str(outcome.kind), outcome.reason, final, time.perf_counter() - t0
+    )
+
+
+def make_specs(args: argparse.Namespace) -> list[TrialSpec]:
+    """Every trial of the table, both controllers, in a fixed order."""
+    rng = np.random.default_rng(args.seed)
+    extra = () if args.quick else tuple(float(v) for v in rng.uniform(0, 360, args.random_dirs))
+    directions = QUICK_DIRECTIONS_DEG if args.quick else COMPASS_DEG + extra
+    extra_h = () if args.quick else tuple(float(v) for v in rng.uniform(0, 360, args.random_dirs))
+    headings = QUICK_HEADINGS_DEG if args.quick else COMPASS_DEG + extra_h
+    specs: list[TrialSpec] = []
+    for mpc in MPC_KINDS:
+        for angle in args.angles:
+            for d in directions:
+                specs.append(
+                    TrialSpec(mpc, f"{angle:g}°", d, angle, 0.0, args.duration, args.tol_deg)
+                )
+        if args.slope_deg > 0.0:
+            row = f"slope {args.slope_deg:g}°"
+            for h in headings:
+                spec = TrialSpec(
+                    mpc, row, h, args.slope_deg, args.slope_deg, args.duration, args.tol_deg
+                )
+                specs.append(spec)
+    return specs
+
+
+def print_table(results: list[TrialOutcome], rows: list[str]) -> None:
+    """Rows × controllers: recovered/total and the median final tilt of the recovered."""
+    cells: dict[tuple[str, str], list[TrialOutcome]] = defaultdict(list)
+    for r in results:
+        cells[(r.spec.row, r.spec.mpc)].append(r)
+    head = "".join(f"{mpc:>24}" for mpc in MPC_KINDS)
+    print(f"{'initial tilt':<14}{head}")
+    print(f"{'':<14}" + "".join(f"{'recovered  (med. final)':>24}" for _ in MPC_KINDS))
+    for row in rows:
+        parts = []
+        for mpc in MPC_KINDS:
+            cell = cells[(row, mpc)]
+            ok = sum(r.recovered for r in cell)
+            finals = [r.final_tilt_deg for r in cell if not math.isnan(r.final_tilt_deg)]
+            med = f"{np.median(finals):.1f}°" if finals else "-"
+            parts.append(f"{f'{ok}/{len(cell)}':>14}  ({med:>6})")
+        print(f"{row:<14}" + "".join(parts))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="4 directions, 3 slope headings")
+    parser.add_argument("--angles", type=float, nargs="+", default=list(ANGLES_DEG))
+    parser.add_argument("--slope-deg", type=float, default=15.0, help="0: no slope row")
+    parser.add_argument("--duration", type=float, default=3.0, help="seconds per trial")
+    parser.add_argument("--tol-deg", type=float, default=5.0, help="recovered: tilt below")
+    parser.add_argument("--random-dirs", type=int, default=4, help="seeded extra directions")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--verbose", action="store_true", help="print every trial")
+    args = parser.parse_args()
+    if args.duration <= SETTLE_WINDOW_S:
+        parser.error(f"--duration must exceed the {SETTLE_WINDOW_S} s settle window")
+
+    specs = make_specs(args)
+    print(
+        f"orientation recovery: trot in place {args.duration:g} s, ground-truth state, "
+        f"recovered = no fall and |roll|,|pitch| < {args.tol_deg:g}° (world level) over the "
+        f"last {SETTLE_WINDOW_S:g} s; {len(specs)} trials on {args.workers} workers"
+    )
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        results = list(pool.map(run_one, specs))
+    wall = time.perf_counter() - t0
+    if args.verbose:
+        for r in results:
+            s = r.spec
+            print(
+                f"  {s.mpc:<7}{s.row:<11}dir {s.direction_deg:6.1f}°  "
+                f"{'ok  ' if r.recovered else 'FAIL'} {r.kind:<12}{r.final_tilt_deg:6.1f}°  "
+                f"{r.reason}  ({r.wall_s:.1f} s)"
+            )
+    rows = list(dict.fromkeys(s.row for s in specs))
+    print_table(results, rows)
+    cpu = sum(r.wall_s for r in results)
+    print(f"total wall time {wall:.1f} s ({cpu:.1f} s summed over trials)")
+
+
+if __name__ == "__main__":
+    main()
