@@ -23,16 +23,19 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import hashlib  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Iterator  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+import stepstone  # noqa: E402
 from stepstone.control.mpc_types import MpcConfig  # noqa: E402
 from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
@@ -47,6 +50,16 @@ TARGET_RTF = 5.0
 WINDOW_NOMINAL_S = 10.0  # drifts are reported per 10 s
 DEFAULT_FORM, DEFAULT_LIN = MpcConfig().force_form, MpcConfig().linearization
 VARIANTS = (("all", "exact"), ("all", "paper"), ("first", "exact"), ("first", "paper"))
+
+
+def source_fingerprint() -> str:
+    """A short hash of the stepstone sources this run imported (others edit them meanwhile)."""
+    root = Path(stepstone.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 @dataclass(frozen=True)
@@ -252,8 +265,8 @@ def print_legend(trials: list[Trial], serial: bool) -> None:
         f"lat: lateral drift, integral of the heading-frame lateral velocity, {per}",
         f"RTF: simulated s per wall s of run_trial, log on, measured with {how}{pool};",
         "     other processes on the machine share the cores too (see the load average)",
-        "ctrl: controller.step per control step (500 Hz control, MPC every 10 ms);",
-        "step: whole loop per control step (controller + 2 x 1 ms physics + sensing + log)",
+        "ctrl: controller.step per control step (the MPC runs on some steps only);",
+        "step: whole loop per control step (controller + physics + sensing + log + scoring)",
         "solve/upd: closed-loop median MPC QP solve / full update (linearise + update + solve)",
         "fb: MPC fallbacks (failed QPs replaced by the last good or a static force split)",
     )
@@ -280,6 +293,7 @@ def main() -> None:
     if args.seconds - args.settle < 1.0:
         parser.error("--seconds must exceed --settle by at least 1 s")
     trials = build_trials(args)
+    fingerprint = source_fingerprint()
     print("Flat-ground trot benchmark (ground-truth state, flat terrain, 1 kHz physics)")
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, load average "
@@ -287,7 +301,11 @@ def main() -> None:
         f"{len(trials)} trials of {args.seconds:g} s, "
         f"{'serial' if args.serial else '2 in parallel'}"
     )
-    print(f"GVMPC default: force_form={DEFAULT_FORM}, linearization={DEFAULT_LIN}")
+    print(
+        f"stepstone sources {fingerprint}; GVMPC default: force_form={DEFAULT_FORM}, "
+        f"linearization={DEFAULT_LIN}; control every {RunConfig().control_dt_s * 1e3:g} ms, "
+        f"MPC every {TrotControllerConfig().mpc_period_s * 1e3:g} ms"
+    )
     t0 = time.perf_counter()
     results: dict[Trial, dict[str, Any]] = {}
     for i, r in enumerate(run_all(trials, args.serial), start=1):
@@ -305,6 +323,8 @@ def main() -> None:
         print_table("GVMPC variants (force_form/linearization)", variant_rows)
     print_legend(trials, args.serial)
     print(f"total wall time {time.perf_counter() - t0:.0f} s")
+    if source_fingerprint() != fingerprint:
+        print(f"WARNING: the stepstone sources changed during the run (now {source_fingerprint()})")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ in µs, OSQP's iteration count, the fallbacks, the GVMPC/convex ratio, and the Q
 medians separately, beside the targets and an outside reference. BLAS is pinned to one
 thread before numpy loads.
 
-    python benchmarks/mpc_speed.py [--seconds 5] [--repeats 5] [--quick]
+    python benchmarks/mpc_speed.py [--seconds 5] [--repeats 10] [--quick]
 """
 
 from __future__ import annotations
@@ -22,15 +22,18 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import copy  # noqa: E402
 import gc  # noqa: E402
+import hashlib  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from dataclasses import dataclass, field, replace  # noqa: E402
 from functools import partial  # noqa: E402
+from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+import stepstone  # noqa: E402
 from stepstone.control.body_model import a1_single_body  # noqa: E402
 from stepstone.control.convex_mpc import ConvexMpc  # noqa: E402
 from stepstone.control.gvmpc import Gvmpc  # noqa: E402
@@ -45,6 +48,16 @@ TARGET_SOLVE_US = 100.0  # the paper's 1e-4 s QP solve
 TARGET_UPDATE_US = 500.0  # full GVMPC update
 GVMPC_VARIANTS = (("all", "exact"), ("all", "paper"), ("first", "exact"), ("first", "paper"))
 CONVEX_SAME_EPS = "convex eps=solver_eps"
+
+
+def source_fingerprint() -> str:
+    """A short hash of the stepstone sources this run imported (others edit them meanwhile)."""
+    root = Path(stepstone.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 @dataclass
@@ -241,7 +254,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0, help="closed-loop trot to record")
     parser.add_argument("--vx", type=float, default=0.5, help="commanded forward speed, m/s")
-    parser.add_argument("--repeats", type=int, default=5, help="replays per MPC")
+    parser.add_argument("--repeats", type=int, default=10, help="replays per MPC")
     parser.add_argument(
         "--record-with", choices=("gvmpc", "convex"), default="gvmpc", help="closed-loop MPC"
     )
@@ -250,11 +263,13 @@ def main() -> None:
     seconds, repeats = (1.0, 2) if args.quick else (args.seconds, args.repeats)
 
     config = MpcConfig()
+    fingerprint = source_fingerprint()
     print("Stance-MPC speed benchmark")
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"load average {os.getloadavg()[0]:.2f}; python {platform.python_version()}, "
-        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
+        f"stepstone sources {fingerprint}"
     )
     t0 = time.perf_counter()
     problems, outcome, cl_fallbacks, cl_solve = record_problems(args.record_with, seconds, args.vx)
@@ -283,6 +298,8 @@ def main() -> None:
             replay(make, problems, results[name])
     print(f"[replays took {time.perf_counter() - t1:.1f} s]")
     print_report(results, len(problems), n_qs, repeats, config.solver_eps)
+    if source_fingerprint() != fingerprint:
+        print(f"WARNING: the stepstone sources changed during the run (now {source_fingerprint()})")
 
 
 if __name__ == "__main__":

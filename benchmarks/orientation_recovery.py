@@ -6,11 +6,13 @@ convex baseline. This benchmark puts both stance MPCs in the same trot controlle
 (:class:`stepstone.control.trot.TrotController`, trotting in place, ground-truth state)
 and starts the trunk tilted:
 
-* **flat ground**: an initial tilt of A ∈ {10, 15, 20, 30, 45}° (``--angles``) about a
-  horizontal world axis at azimuth α (the geodesic distance from level on SO(3), i.e. the
-  orientation error the MPC sees). α = 0° is pure roll, 90° pure pitch, 45° both, and
-  both signs of each, so 8 compass directions, plus ``--random-directions`` azimuths drawn
-  from ``numpy.random.default_rng(--seed)``. ``--quick``: 4 directions (+roll, +pitch,
+* **flat ground**: an initial tilt of A ∈ {10, 15, 20, 30, 35, 40, 45}° (``--angles``)
+  about a horizontal world axis at azimuth α: A is the rotation angle (the geodesic
+  distance from level on SO(3), i.e. the orientation error the GVMPC sees). α = 0° is
+  pure roll, 90° pure pitch, 45° both (ZYX roll and pitch then each smaller than A: 45°
+  at α = 45° is roll 35°, pitch 30°), and both signs of each, so 8 compass directions,
+  plus ``--random-dirs`` (default 4) azimuths drawn from
+  ``numpy.random.default_rng(--seed)``. ``--quick``: 4 directions (+roll, +pitch,
   -roll-pitch, +roll-pitch), no random ones.
 * **15° slope** (``TerrainConfig(kind="slope", slope_deg=15)``, ``--slope-deg``): the
   trunk starts parallel to the slope (a robot put down standing on it, all feet on the
@@ -35,9 +37,12 @@ pitch are ZYX Euler angles of R_world_body, i.e. measured from *world level*, al
 slope: the trot controller's reference orientation is level (roll = pitch = 0 in world,
 whatever the ground), so that is the state a recovered controller holds; measuring from
 the slope plane would count a controller that tracks its reference perfectly as 15° off.
-On the slope the monitor's foot-in-gap check is switched off (``gap_depth_m = 0.5``: it
-measures from z = 0, and there are no gaps; a downhill foot on a 15° face is legitimately
-below z = -4 cm); trunk/thigh contact and the 0.8 rad tilt limit still end a trial as a fall.
+The monitor's tilt limit is raised from 0.8 rad (45.8°, within 1° of the largest start, so
+the first wobble of a 45° start would score as a fall) to ``MAX_TILT_RAD`` = 1.2 rad
+(69°); a trunk, hip or thigh touching the ground still ends a trial as a fall at once, and
+a trial that ends above 5° is not recovered anyway. On the slope the foot-in-gap check is
+also switched off (``gap_depth_m = 0.5``: it measures from z = 0 and there are no gaps; a
+downhill foot on a 15° face is legitimately below z = -4 cm).
 
 Caveat on the slope row: the trot controller (and both MPCs) assume flat ground at z = 0:
 swing targets end at z = foot radius, the MPC's moment arms use foot z = 0, and the
@@ -55,31 +60,32 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: the machine is small
+os.environ["OPENBLAS_NUM_THREADS"] = "1"  # before numpy: multi-threaded BLAS is slow here
 
-import argparse  # noqa: E402
-import math  # noqa: E402
-import time  # noqa: E402
-from collections import defaultdict  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+import argparse
+import math
+import time
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from stepstone.control.trot import MPC_KINDS, TrotController, TrotControllerConfig  # noqa: E402
-from stepstone.robot import a1  # noqa: E402
-from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
-from stepstone.sim.scoring import ScoringConfig  # noqa: E402
-from stepstone.sim.types import FloatArray, OutcomeKind, SensorReadings  # noqa: E402
-from stepstone.sim.world import World, WorldConfig  # noqa: E402
-from stepstone.terrain import Terrain, TerrainConfig, make_terrain  # noqa: E402
+from stepstone.control.trot import MPC_KINDS, TrotController, TrotControllerConfig
+from stepstone.robot import a1
+from stepstone.sim.loop import RunConfig, run_trial
+from stepstone.sim.scoring import ScoringConfig
+from stepstone.sim.types import FloatArray, OutcomeKind, SensorReadings
+from stepstone.sim.world import World, WorldConfig
+from stepstone.terrain import Terrain, TerrainConfig, make_terrain
 
-ANGLES_DEG = (10.0, 15.0, 20.0, 30.0, 45.0)
+ANGLES_DEG = (10.0, 15.0, 20.0, 30.0, 35.0, 40.0, 45.0)
 COMPASS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
 QUICK_DIRECTIONS_DEG = (0.0, 90.0, 225.0, 315.0)
 QUICK_HEADINGS_DEG = (0.0, 90.0, 180.0)
 SETTLE_WINDOW_S = 0.5
+MAX_TILT_RAD = 1.2  # the monitor's fall threshold here (its default 0.8 rad ≈ 45.8°)
 FALLS = (OutcomeKind.FALL, OutcomeKind.FOOT_IN_GAP)
 
 
@@ -112,7 +118,7 @@ class TiltedWorld(World):
         cos_slope = math.cos(self.terrain.slope_rad)
         for _ in range(2):  # the second pass only removes rounding
             mujoco.mj_forward(m, d)
-            feet = d.site_xpos[self._foot_site]
+            feet = self.ground_truth().p_feet_world
             ground = self.terrain.top_height(feet[:, :2])
             gap = (feet[:, 2] - ground) * cos_slope - a1.FOOT_RADIUS_M  # along the normal
             d.qpos[2] -= float(gap.min()) / cos_slope
@@ -159,10 +165,11 @@ def run_one(spec: TrialSpec) -> TrialOutcome:
     t0 = time.perf_counter()
     if spec.slope_deg > 0.0:
         terrain = make_terrain(TerrainConfig(kind="slope", slope_deg=spec.slope_deg))
-        scoring = ScoringConfig(gap_depth_m=0.5)  # no gaps; the check measures from z = 0
+        # No gaps on a slope, and the check measures from z = 0: switch it off.
+        scoring = ScoringConfig(max_tilt_rad=MAX_TILT_RAD, gap_depth_m=0.5)
     else:
         terrain = make_terrain(TerrainConfig(kind="flat"))
-        scoring = ScoringConfig()
+        scoring = ScoringConfig(max_tilt_rad=MAX_TILT_RAD)
     world = TiltedWorld(terrain, WorldConfig(oracle=True), start_quat(spec))
     controller = TrotController(TrotControllerConfig(mpc=spec.mpc))
     settle_from = spec.duration_s - SETTLE_WINDOW_S

@@ -212,11 +212,10 @@ class Gvmpc:
         w = np.array([r.omega_body for r in ref])
         err = error_state_log if cfg.linearization == "exact" else error_state
         self._l[0:12] = self._u[0:12] = err(problem.state, ref[0])
-        rot = rotation_blocks(params, w[:N], dt, cfg.linearization)
+        rot, dR = rotation_blocks(params, w[:N], dt, cfg.linearization)
         self._values[self._i_rot] = rot[:, _MASKS["rot"]]
         # Reference wrench F^d_k (inverts the discrete velocity updates) and residual c_k.
         inertia = params.inertia_body
-        dR = so3_batch.exp(dt * w[:N])
         f_d = params.mass_kg * ((v[1:] - v[:N]) / dt - params.gravity_world)
         momentum = np.einsum("nji,jk,nk->ni", dR, inertia, w[:N])  # ΔRᵀ I ω
         tau_d = (w[1:] @ inertia.T - momentum) / dt

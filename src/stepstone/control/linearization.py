@@ -167,8 +167,9 @@ def reference_residual(
 
 def rotation_blocks(
     params: RigidBodyParams, omega_body: FloatArray, dt_s: float, form: str = "exact"
-) -> FloatArray:
-    """``A_k[6:12, 6:12]`` for a stack of reference angular velocities, (N, 3) -> (N, 6, 6).
+) -> tuple[FloatArray, FloatArray]:
+    """``A_k[6:12, 6:12]`` for a stack of reference angular velocities, (N, 3) -> (N, 6, 6),
+    and the ΔR_k = exp(Δt ω̂_k) used on the way (N, 3, 3).
 
     The only part of A_k, B_k that changes with the reference (the rest is constant);
     the same matrices as :func:`linearize`, vectorised for the MPC's per-cycle update.
@@ -178,11 +179,11 @@ def rotation_blocks(
     dt = check_dt(dt_s)
     inertia, inertia_inv = params.inertia_body, params.inertia_inv_body
     w = np.asarray(omega_body, dtype=np.float64)
-    dRt = np.swapaxes(so3_batch.exp(dt * w), -1, -2)
+    dR, J_r = so3_batch.exp_and_right_jacobian(dt * w)
+    dRt = np.swapaxes(dR, -1, -2)
     out = np.zeros((w.shape[0], 6, 6))
     out[:, 0:3, 0:3] = dRt
     if form == "exact":
-        J_r = so3_batch.right_jacobian(dt * w)
         out[:, 0:3, 3:6] = dt * J_r
         momentum = np.einsum("nij,jk,nk->ni", dRt, inertia, w)
         out[:, 3:6, 3:6] = inertia_inv @ (dt * so3_batch.hat(momentum) @ J_r + dRt @ inertia)
@@ -191,4 +192,4 @@ def rotation_blocks(
         out[:, 3:6, 3:6] = inertia_inv @ dRt @ (dt * so3_batch.hat(w @ inertia.T) + inertia)
     else:
         check_choice("form", form, FORMS)
-    return out
+    return out, dR

@@ -53,6 +53,18 @@ def right_jacobian(phi: FloatArray) -> FloatArray:
     return np.eye(3) - b[..., None, None] * K + c[..., None, None] * (K @ K)
 
 
+def exp_and_right_jacobian(phi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(exp(phi), J_r(phi))`` sharing one Rodrigues evaluation (the MPC needs both)."""
+    theta = np.linalg.norm(phi, axis=-1)
+    a, b, c = _coefficients(theta)
+    K = hat(phi)
+    K2 = K @ K
+    eye = np.eye(3)
+    bK = b[..., None, None] * K
+    cK2 = c[..., None, None] * K2
+    return eye + a[..., None, None] * K + b[..., None, None] * K2, eye - bK + cK2
+
+
 def log(R: FloatArray) -> FloatArray:
     """(n, 3, 3) -> (n, 3) rotation vectors; near pi it defers to the scalar ``so3.log``."""
     cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
