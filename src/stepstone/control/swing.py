@@ -117,6 +117,11 @@ class SwingTrajectory:
         s = float(t_in_swing_s) / self.duration_s
         return self.position(s), self.velocity(s), self.acceleration(s)
 
+    def target_at_time(self, t_in_swing_s: float) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) only: what the swing PD tracks."""
+        s = float(t_in_swing_s) / self.duration_s
+        return self.position(s), self.velocity(s)
+
 
 def _gains(name: str, value: npt.ArrayLike) -> FloatArray:
     g = np.asarray(value, dtype=np.float64)

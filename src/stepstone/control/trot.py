@@ -269,7 +269,7 @@ class TrotController:
         ):
             swing = SwingTrajectory(swing.p_start, target_world, cfg.apex_height_m, duration)
             self._swings[leg] = swing
-        p_des_w, v_des_w, _ = swing.at_time(phase * duration)
+        p_des_w, v_des_w = swing.target_at_time(phase * duration)
         p_des_b, v_des_b = world_to_body_target(
             p_des_w, v_des_w, base.p_world, base.v_world, base.R_world_body, base.omega_body
         )

@@ -88,7 +88,7 @@ class TrialMonitor:
         roll, pitch, _ = base.roll_pitch_yaw()
         if max(abs(roll), abs(pitch)) > cfg.max_tilt_rad:
             return OutcomeKind.FALL, f"tilt too large (roll {roll:.2f}, pitch {pitch:.2f} rad)"
-        touching = self.world.contact_geom_pairs()[:, 0]
+        touching = truth.robot_geoms_in_contact
         hit = touching[self._is_fall_geom[touching]]
         if hit.size:
             name = self.world.model.geom(int(hit[0])).name

@@ -7,6 +7,7 @@ explicitly (then it rides along in ``SensorReadings.oracle``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -40,10 +41,10 @@ class BaseState:
 
     def roll_pitch_yaw(self) -> tuple[float, float, float]:
         """ZYX Euler angles (roll, pitch, yaw) of ``R_world_body``, rad (for scoring, plots)."""
-        R = self.R_world_body
-        roll = float(np.arctan2(R[2, 1], R[2, 2]))
-        pitch = float(-np.arcsin(np.clip(R[2, 0], -1.0, 1.0)))
-        yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+        (r00, _, _), (r10, _, _), (r20, r21, r22) = self.R_world_body.tolist()
+        roll = math.atan2(r21, r22)
+        pitch = -math.asin(min(1.0, max(-1.0, r20)))
+        yaw = math.atan2(r10, r00)
         return roll, pitch, yaw
 
 
@@ -57,6 +58,10 @@ class GroundTruth:
     dq_joints: FloatArray  # (12,) rad/s
     p_feet_world: FloatArray  # (4, 3) foot-sphere centres
     foot_contact: BoolArray  # (4,) foot geom touches the terrain
+    # Robot geoms touching the environment now (MuJoCo geom ids), for scoring.
+    robot_geoms_in_contact: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64)
+    )
 
 
 @dataclass(frozen=True)

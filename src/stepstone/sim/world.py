@@ -131,13 +131,15 @@ class World:
 
     def ground_truth(self) -> GroundTruth:
         d = self.data
+        touching = self.contact_geom_pairs()[:, 0]
         return GroundTruth(
             t_s=self.t_s,
             base=self.base_state(),
             q_joints=d.qpos[self._qj].copy(),
             dq_joints=d.qvel[self._dqj].copy(),
             p_feet_world=d.site_xpos[self._foot_site].copy(),
-            foot_contact=self.foot_contact_truth(),
+            foot_contact=self._feet_among(touching),
+            robot_geoms_in_contact=touching,
         )
 
     def contact_geom_pairs(self) -> np.ndarray:
@@ -151,8 +153,11 @@ class World:
 
     def foot_contact_truth(self) -> np.ndarray:
         """(4,) bool: each foot geom touches the environment (not the robot itself)."""
-        touching = np.zeros(self.model.ngeom + 1, dtype=bool)
-        touching[self.contact_geom_pairs()[:, 0]] = True
+        return self._feet_among(self.contact_geom_pairs()[:, 0])
+
+    def _feet_among(self, robot_geoms: np.ndarray) -> np.ndarray:
+        touching = np.zeros(self.model.ngeom, dtype=bool)
+        touching[robot_geoms] = True
         return touching[self._foot_geom]
 
     @property
