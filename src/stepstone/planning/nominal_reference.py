@@ -145,8 +145,10 @@ class NominalReference:
         v = np.array([state.v_world[0], state.v_world[1], 0.0])
         p = p + 0.5 * stance_duration_s * v_cmd + self.config.raibert_gain_s * (v - v_cmd)
         if self.config.centrifugal:
-            omega = np.array([0.0, 0.0, cmd.yaw_rate_radps])
-            p = p + 0.5 * (cmd.height_m / self.config.gravity_mps2) * np.cross(v, omega)
+            # v × (0, 0, ω) written out (np.cross is slow for one pair of 3-vectors).
+            w = cmd.yaw_rate_radps
+            v_cross_omega = np.array([v[1] * w, -v[0] * w, 0.0])
+            p = p + 0.5 * (cmd.height_m / self.config.gravity_mps2) * v_cross_omega
         return np.array([p[0], p[1], float(ground_z_m)])
 
     def footholds(
