@@ -30,6 +30,10 @@ and the trial monitor all see the tilted state. (A wrapper controller that tilts
 world in its own ``reset`` would leave the run loop's first readings stale; an
 ``on_step`` perturbation would come after the first control step.) Nothing else about
 the world or the controller changes, and both controllers get bit-identical starts.
+A start whose placement puts a trunk, hip or thigh geom into the ground (a large nose-up
+pitch: the rear thighs reach below the rear feet) is *infeasible*: no controller can act
+before the monitor scores it a fall, so it is not run and is left out of the totals (the
+table says how many); its clearance is measured with ``mujoco.mj_geomDistance``.
 
 Recovered = the trial does not end in FALL or FOOT_IN_GAP within ``--duration`` s
 (default 3) AND max(|roll|, |pitch|) < 5° (``--tol-deg``) over the last 0.5 s. Roll and
@@ -40,9 +44,13 @@ the slope plane would count a controller that tracks its reference perfectly as 
 The monitor's tilt limit is raised from 0.8 rad (45.8°, within 1° of the largest start, so
 the first wobble of a 45° start would score as a fall) to ``MAX_TILT_RAD`` = 1.2 rad
 (69°); a trunk, hip or thigh touching the ground still ends a trial as a fall at once, and
-a trial that ends above 5° is not recovered anyway. On the slope the foot-in-gap check is
-also switched off (``gap_depth_m = 0.5``: it measures from z = 0 and there are no gaps; a
-downhill foot on a 15° face is legitimately below z = -4 cm).
+a trial that ends above 5° is not recovered anyway. On the slope the monitor's two height
+checks measure from z = 0 (the highest top face) rather than from the surface under the
+robot, so both are switched off there: foot-in-gap (``gap_depth_m = 0.5``; there are no
+gaps, and a downhill foot on a 15° face is legitimately below z = -4 cm) and trunk-too-low
+(``min_trunk_height_m = 0``; a robot that has drifted 0.5 m downhill is below z = 0.12 m
+while standing). Instead, in every trial, the trunk coming within 0.12 m (the monitor's
+default) of ``terrain.top_height`` under it counts as a fall, checked at every control step.
 
 Caveat on the slope row: the trot controller (and both MPCs) assume flat ground at z = 0:
 swing targets end at z = foot radius, the MPC's moment arms use foot z = 0, and the
@@ -85,8 +93,12 @@ COMPASS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
 QUICK_DIRECTIONS_DEG = (0.0, 90.0, 225.0, 315.0)
 QUICK_HEADINGS_DEG = (0.0, 90.0, 180.0)
 SETTLE_WINDOW_S = 0.5
+FALL_PARTS = ("trunk", "imu_link", "hip", "shoulder", "thigh")
+"""Robot bodies whose touching the ground is a fall (as in :mod:`stepstone.sim.scoring`)."""
 MAX_TILT_RAD = 1.2  # the monitor's fall threshold here (its default 0.8 rad ≈ 45.8°)
 FALLS = (OutcomeKind.FALL, OutcomeKind.FOOT_IN_GAP)
+MIN_TRUNK_HEIGHT_M = ScoringConfig().min_trunk_height_m  # above the surface under it
+INFEASIBLE = "infeasible"
 
 
 def quat_axis_angle(axis: FloatArray, angle_rad: float) -> FloatArray:
@@ -105,11 +117,33 @@ def quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
 
 class TiltedWorld(World):
     """A :class:`World` whose ``reset()`` starts the trunk at ``quat_wxyz`` (see module
-    docstring), its lowest foot just touching the surface, at rest."""
+    docstring), its lowest foot just touching the surface, at rest.
+
+    ``start_clearance_m`` is then the smallest distance from a trunk, hip or thigh geom
+    to the terrain (negative: it is in the ground), and ``lowest_part`` that geom's name.
+    """
 
     def __init__(self, terrain: Terrain, config: WorldConfig, quat_wxyz: FloatArray) -> None:
         self.quat_wxyz = np.asarray(quat_wxyz, dtype=np.float64) / np.linalg.norm(quat_wxyz)
+        self.start_clearance_m = math.inf
+        self.lowest_part = ""
         super().__init__(terrain, config)  # World.__init__ calls reset()
+
+    def _clearance(self) -> tuple[float, str]:
+        m, d = self.model, self.data
+        terrain_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0]
+        best, name = math.inf, ""
+        for g in range(m.ngeom):
+            body = m.body(int(m.geom_bodyid[g])).name
+            if not any(body == p or body.endswith(f"_{p}") for p in FALL_PARTS):
+                continue
+            if not (m.geom_contype[g] or m.geom_conaffinity[g]):
+                continue  # visual only
+            for e in terrain_geoms:
+                dist = float(mujoco.mj_geomDistance(m, d, g, e, 1.0, None))
+                if dist < best:
+                    best, name = dist, m.geom(g).name
+        return best, name
 
     def reset(self, q_joints: FloatArray | None = None) -> SensorReadings:
         super().reset(q_joints)
@@ -123,6 +157,7 @@ class TiltedWorld(World):
             gap = (feet[:, 2] - ground) * cos_slope - a1.FOOT_RADIUS_M  # along the normal
             d.qpos[2] -= float(gap.min()) / cos_slope
         mujoco.mj_forward(m, d)
+        self.start_clearance_m, self.lowest_part = self._clearance()
         return self.readings()
 
 
@@ -147,6 +182,7 @@ class TrialOutcome:
     reason: str
     final_tilt_deg: float  # max |roll|, |pitch| over the settle window (nan if it fell)
     wall_s: float
+    drift_m: float = math.nan  # horizontal distance of the trunk from its start at the end
 
 
 def start_quat(spec: TrialSpec) -> FloatArray:
@@ -165,29 +201,41 @@ def run_one(spec: TrialSpec) -> TrialOutcome:
     t0 = time.perf_counter()
     if spec.slope_deg > 0.0:
         terrain = make_terrain(TerrainConfig(kind="slope", slope_deg=spec.slope_deg))
-        # No gaps on a slope, and the check measures from z = 0: switch it off.
-        scoring = ScoringConfig(max_tilt_rad=MAX_TILT_RAD, gap_depth_m=0.5)
+        # Both height checks measure from z = 0, not the local surface: switch them off.
+        scoring = ScoringConfig(max_tilt_rad=MAX_TILT_RAD, gap_depth_m=0.5, min_trunk_height_m=0)
     else:
         terrain = make_terrain(TerrainConfig(kind="flat"))
         scoring = ScoringConfig(max_tilt_rad=MAX_TILT_RAD)
     world = TiltedWorld(terrain, WorldConfig(oracle=True), start_quat(spec))
+    if world.start_clearance_m < 0.0:
+        depth_mm = -1e3 * world.start_clearance_m
+        reason = f"{world.lowest_part} starts {depth_mm:.1f} mm in the ground"
+        return TrialOutcome(spec, False, INFEASIBLE, reason, math.nan, time.perf_counter() - t0)
     controller = TrotController(TrotControllerConfig(mpc=spec.mpc))
     settle_from = spec.duration_s - SETTLE_WINDOW_S
     tilts: list[float] = []
+    low_at: list[float] = []  # times the trunk was too low over the surface under it
+    p0 = world.data.qpos[0:2].copy()
 
     def watch(w: World) -> None:
+        base = w.base_state()
+        if base.p_world[2] - float(terrain.top_height(base.p_world[:2])) < MIN_TRUNK_HEIGHT_M:
+            low_at.append(w.t_s)
         if w.t_s >= settle_from - 1e-9:
-            roll, pitch, _ = w.base_state().roll_pitch_yaw()
+            roll, pitch, _ = base.roll_pitch_yaw()
             tilts.append(max(abs(roll), abs(pitch)))
 
     run = RunConfig(duration_s=spec.duration_s, record=False, scoring=scoring)
     outcome = run_trial(world, controller, run, on_step=watch).outcome
+    kind, reason = str(outcome.kind), outcome.reason
     fell = outcome.kind in FALLS
+    if low_at and (not fell or low_at[0] < outcome.duration_s):
+        fell, kind, reason = True, str(OutcomeKind.FALL), f"trunk too low at {low_at[0]:.2f} s"
     final = math.degrees(max(tilts)) if tilts and not fell else math.nan
     recovered = not fell and bool(tilts) and final < spec.tol_deg
-    return TrialOutcome(
-        spec, recovered, str(outcome.kind), outcome.reason, final, time.perf_counter() - t0
-    )
+    drift = float(np.linalg.norm(world.data.qpos[0:2] - p0))
+    wall = time.perf_counter() - t0
+    return TrialOutcome(spec, recovered, kind, reason, final, wall, drift)
 
 
 def make_specs(args: argparse.Namespace) -> list[TrialSpec]:
@@ -215,7 +263,8 @@ def make_specs(args: argparse.Namespace) -> list[TrialSpec]:
 
 
 def print_table(results: list[TrialOutcome], rows: list[str]) -> None:
-    """Rows × controllers: recovered/total and the median final tilt of the recovered."""
+    """Rows × controllers: recovered/feasible starts and the median final tilt of the trials
+    that did not fall; a row with infeasible starts says how many were left out."""
     cells: dict[tuple[str, str], list[TrialOutcome]] = defaultdict(list)
     for r in results:
         cells[(r.spec.row, r.spec.mpc)].append(r)
@@ -225,12 +274,14 @@ def print_table(results: list[TrialOutcome], rows: list[str]) -> None:
     for row in rows:
         parts = []
         for mpc in MPC_KINDS:
-            cell = cells[(row, mpc)]
+            cell = [r for r in cells[(row, mpc)] if r.kind != INFEASIBLE]
             ok = sum(r.recovered for r in cell)
             finals = [r.final_tilt_deg for r in cell if not math.isnan(r.final_tilt_deg)]
             med = f"{np.median(finals):.1f}°" if finals else "-"
             parts.append(f"{f'{ok}/{len(cell)}':>14}  ({med:>6})")
-        print(f"{row:<14}" + "".join(parts))
+        n_bad = sum(r.kind == INFEASIBLE for r in cells[(row, MPC_KINDS[0])])
+        note = f"   ({n_bad} infeasible start{'s' * (n_bad > 1)} left out)" if n_bad else ""
+        print(f"{row:<14}" + "".join(parts) + note)
 
 
 def main() -> None:
@@ -264,7 +315,7 @@ def main() -> None:
             print(
                 f"  {s.mpc:<7}{s.row:<11}dir {s.direction_deg:6.1f}°  "
                 f"{'ok  ' if r.recovered else 'FAIL'} {r.kind:<12}{r.final_tilt_deg:6.1f}°  "
-                f"{r.reason}  ({r.wall_s:.1f} s)"
+                f"drift {r.drift_m:4.2f} m  {r.reason}  ({r.wall_s:.1f} s)"
             )
     rows = list(dict.fromkeys(s.row for s in specs))
     print_table(results, rows)

@@ -4,9 +4,10 @@ Collision geometry is primitive: a box trunk, cylinder hips, capsule thigh and c
 links, sphere feet.  Each of the 12 joints has a torque motor limited to
 ``MOTOR_TORQUE_LIMIT_NM``.  Sensors: an IMU site (gyro + accelerometer), one touch
 sensor per foot, joint position and velocity sensors, and a forward-facing depth
-camera ``depth_camera`` on the front of the trunk, pitched down so that its
-RealSense-D435-like field of view (58 deg vertical, ~87 deg horizontal at 424x240)
-sees the ground from about 0.3 m to 1.6 m ahead of the trunk centre.
+camera ``depth_camera`` on a bracket at the front of the trunk, pitched down 44 deg so
+that its RealSense-D435-like field of view (58 deg vertical, ~89 deg horizontal at
+424x240) sees the ground from about 0.31 m to 1.56 m ahead of the trunk centre, with
+the robot's own hips out of view.
 
 Names used by the rest of the stack: body ``trunk``; bodies ``{leg}_hip``,
 ``{leg}_thigh``, ``{leg}_calf``, ``{leg}_foot``; joints ``{leg}_{hip|thigh|calf}``;
@@ -20,8 +21,10 @@ import numpy as np
 
 from stepstone.robot import a1
 
-CAMERA_POS_BODY_M = (0.15, 0.0, 0.03)  # front of the trunk, a little above its centre
-CAMERA_PITCH_DOWN_RAD = np.deg2rad(40.0)
+# On a bracket at the front of the trunk, above and ahead of the front hips, so that the
+# hips stay out of the view (at x = 0.15, z = 0.03 they filled 2/3 of the image).
+CAMERA_POS_BODY_M = (0.20, 0.0, 0.10)
+CAMERA_PITCH_DOWN_RAD = np.deg2rad(44.0)
 CAMERA_FOVY_DEG = 58.0
 THIGH_CAPSULE_RADIUS_M = 0.016
 CALF_CAPSULE_RADIUS_M = 0.009

@@ -1,0 +1,222 @@
+"""Robot-centric probabilistic elevation map (Fankhauser et al. 2014, 2018).
+
+A world-aligned grid of cells (x forward, y left, z up, m) whose window follows the
+robot: before each frame the window is re-centred ``center_offset_body_m`` ahead of the
+base (rotated by the base's yaw) by whole cells, in a circular buffer
+(:class:`~stepstone.perception.grid.RollingGrid`), so nothing is copied and only the
+cells that wrap around are cleared; cells the camera no longer sees (behind the robot,
+under it) keep their data while they stay inside the window.
+
+Per frame (:meth:`ElevationMap.update`):
+
+1. *motion noise* (Fankhauser 2014, Sec. III-B, simplified to a random walk): every
+   cell's variance grows by ``motion_noise_m2_per_m · |Δp| + motion_noise_m2_per_rad · |Δθ|``
+   for the base displacement ``Δp`` (m) and rotation angle ``Δθ`` (rad) since the
+   previous frame, so old cells become less certain as the robot moves; a cell whose
+   variance passes ``max_variance_m2`` is forgotten;
+2. *fusion* of the frame's world points (:mod:`stepstone.perception.fusion`: per-cell
+   Kalman update in information form, Mahalanobis gate, median seeding,
+   re-initialisation after ``reinit_after_frames`` mostly-rejected frames).
+
+The pose passed in decides the frame: the InEKF estimate normally, ground truth for the
+pose oracle (:meth:`~stepstone.perception.points.BasePose.from_ground_truth`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stepstone.errors import ConfigError, check_range
+from stepstone.perception.fusion import FusionStats, fuse_points
+from stepstone.perception.grid import GridGeometry, RollingGrid, as_xy
+from stepstone.perception.points import BasePose, PointCloud
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class ElevationMapConfig:
+    """Settings of :class:`ElevationMap` (lengths m, variances m²).
+
+    Attributes:
+        resolution_m: cell side. Allowed [0.005, 0.2]. Default 1.25 cm: the 5 cm edge
+            margin is a whole number (4) of cells, so the eroded mask does not depend on
+            where an edge falls inside a cell.
+        length_x_m, length_y_m: window size along world x and y. Allowed [0.2, 20].
+        center_offset_body_m: window centre relative to the base in the yaw-only body
+            frame (x ahead, y left). Each allowed [-5, 5]. Default 0.4 m ahead: the camera
+            sees 0.3–1.6 m ahead, the hind feet are 0.2 m behind.
+        mahalanobis_gate: squared Mahalanobis distance above which a point is rejected
+            (9 = 3 σ). Allowed [1, 1e4].
+        reinit_after_frames: consecutive mostly-rejected frames after which a cell is
+            re-seeded. Allowed [1, 1000].
+        min_variance_m2: floor of a cell's variance. Allowed [0, 1e-2].
+        max_variance_m2: a cell whose variance grows past this is forgotten. Allowed
+            (0, 10].
+        motion_noise_m2_per_m: variance added per metre the base moves. Allowed [0, 1].
+        motion_noise_m2_per_rad: variance added per radian the base turns. Allowed [0, 1].
+    """
+
+    resolution_m: float = 0.0125
+    length_x_m: float = 2.4
+    length_y_m: float = 2.4
+    center_offset_body_m: tuple[float, float] = (0.4, 0.0)
+    mahalanobis_gate: float = 9.0
+    reinit_after_frames: int = 3
+    min_variance_m2: float = 1e-8
+    max_variance_m2: float = 0.05**2
+    motion_noise_m2_per_m: float = 1e-4
+    motion_noise_m2_per_rad: float = 1e-4
+
+    def __post_init__(self) -> None:
+        check_range("resolution_m", self.resolution_m, 0.005, 0.2)
+        check_range("length_x_m", self.length_x_m, 0.2, 20.0)
+        check_range("length_y_m", self.length_y_m, 0.2, 20.0)
+        if len(self.center_offset_body_m) != 2:
+            raise ConfigError(f"center_offset_body_m={self.center_offset_body_m!r}: need (x, y)")
+        for v in self.center_offset_body_m:
+            check_range("center_offset_body_m", v, -5.0, 5.0)
+        check_range("mahalanobis_gate", self.mahalanobis_gate, 1.0, 1e4)
+        if isinstance(self.reinit_after_frames, bool) or not isinstance(
+            self.reinit_after_frames, int
+        ):
+            raise ConfigError(f"reinit_after_frames={self.reinit_after_frames!r} must be an int")
+        check_range("reinit_after_frames", self.reinit_after_frames, 1, 1000)
+        check_range("min_variance_m2", self.min_variance_m2, 0.0, 1e-2)
+        check_range("max_variance_m2", self.max_variance_m2, 1e-12, 10.0)
+        check_range("motion_noise_m2_per_m", self.motion_noise_m2_per_m, 0.0, 1.0)
+        check_range("motion_noise_m2_per_rad", self.motion_noise_m2_per_rad, 0.0, 1.0)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(n_x, n_y) cells of the window."""
+        h = self.resolution_m
+        return (max(1, round(self.length_x_m / h)), max(1, round(self.length_y_m / h)))
+
+
+@dataclass(frozen=True)
+class ElevationSnapshot:
+    """A world-aligned copy of the map: ``height`` (n_x, n_y) m (NaN unknown),
+    ``variance`` m² (inf unknown), ``known`` bool, indexed as ``geometry``."""
+
+    geometry: GridGeometry
+    height: FloatArray
+    variance: FloatArray
+    known: BoolArray
+
+    def height_at(self, xy_world: ArrayLike) -> FloatArray:
+        """Height (...) at world points (..., 2), m; NaN where unknown or off the grid."""
+        return self.geometry.sample(self.height, xy_world, np.nan)
+
+
+class ElevationMap:
+    """The map (see the module docstring). Not thread-safe."""
+
+    def __init__(self, config: ElevationMapConfig | None = None) -> None:
+        self.config = config or ElevationMapConfig()
+        layers: dict[str, tuple[type[np.generic], float]] = {
+            "height": (np.float64, np.nan),
+            "variance": (np.float64, np.inf),
+            "streak": (np.int32, 0),
+        }
+        self._grid = RollingGrid(self.config.resolution_m, self.config.shape, layers)
+        self._last_pose: BasePose | None = None
+        self.n_frames = 0
+
+    def reset(self) -> None:
+        """Forget every cell and the last pose."""
+        self._grid.clear()
+        self._last_pose = None
+        self.n_frames = 0
+
+    @property
+    def geometry(self) -> GridGeometry:
+        """The current window (indexing of :meth:`snapshot`'s arrays)."""
+        return self._grid.geometry
+
+    def window_start_for(self, pose: BasePose) -> tuple[int, int]:
+        """World lattice index of the window's min corner for a base pose."""
+        c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+        ox, oy = self.config.center_offset_body_m
+        cx = pose.p_world[0] + c * ox - s * oy
+        cy = pose.p_world[1] + s * ox + c * oy
+        h, (nx, ny) = self.config.resolution_m, self.config.shape
+        return (round(cx / h - nx / 2), round(cy / h - ny / 2))
+
+    def move_with(self, pose: BasePose) -> int:
+        """Re-centre on ``pose`` and add the motion noise since the last pose; returns the
+        number of cells cleared by the move."""
+        if self._last_pose is None:
+            self._grid.clear()
+            self._grid.start = self.window_start_for(pose)
+            self._last_pose = pose
+            return 0
+        cleared = self._grid.move_to(self.window_start_for(pose))
+        prev = self._last_pose
+        dist = float(np.linalg.norm(pose.p_world - prev.p_world))
+        cos_angle = 0.5 * (np.trace(prev.R_world_body.T @ pose.R_world_body) - 1.0)
+        angle = float(np.arccos(np.clip(cos_angle, -1.0, 1.0)))
+        cfg = self.config
+        noise = cfg.motion_noise_m2_per_m * dist + cfg.motion_noise_m2_per_rad * angle
+        var = self._grid.layers["variance"]
+        if noise > 0.0:
+            var += noise  # inf stays inf
+            forget = var > cfg.max_variance_m2
+            var[forget] = np.inf
+            self._grid.layers["height"][forget] = np.nan
+        self._last_pose = pose
+        return cleared
+
+    def integrate(self, cloud: PointCloud) -> FusionStats:
+        """Fuse world points into the current window (no move, no motion noise)."""
+        xyz = cloud.xyz_world
+        flat, inside = self._grid.storage_index(xyz[:, :2])
+        cfg = self.config
+        n_acc, n_rej, n_new, n_reinit = fuse_points(
+            self._grid.layers["height"].reshape(-1),
+            self._grid.layers["variance"].reshape(-1),
+            self._grid.layers["streak"].reshape(-1),  # type: ignore[arg-type]
+            flat[inside],
+            xyz[inside, 2],
+            cloud.var_z_m2[inside],
+            cfg.mahalanobis_gate,
+            cfg.reinit_after_frames,
+            cfg.min_variance_m2,
+        )
+        self.n_frames += 1
+        return FusionStats(len(cloud), int(inside.sum()), n_acc, n_rej, n_new, n_reinit)
+
+    def update(self, cloud: PointCloud, pose: BasePose) -> FusionStats:
+        """One frame: :meth:`move_with` ``pose`` (the pose the points were transformed
+        with), then :meth:`integrate` ``cloud``."""
+        self.move_with(pose)
+        return self.integrate(cloud)
+
+    def _sample(self, name: str, xy_world: ArrayLike, outside: float) -> FloatArray:
+        xy = as_xy(xy_world)
+        flat, inside = self._grid.storage_index(xy.reshape(-1, 2))
+        values = self._grid.layers[name].reshape(-1)[flat]
+        return np.where(inside, values, outside).reshape(xy.shape[:-1])
+
+    def height_at(self, xy_world: ArrayLike) -> FloatArray:
+        """Height (...) at world points (..., 2), m; NaN where unknown or off the window."""
+        return self._sample("height", xy_world, np.nan)
+
+    def variance_at(self, xy_world: ArrayLike) -> FloatArray:
+        """Height variance (...) at world points (..., 2), m²; inf where unknown or off."""
+        return self._sample("variance", xy_world, np.inf)
+
+    def snapshot(self) -> ElevationSnapshot:
+        """World-aligned copies of height, variance and the known mask (see
+        :class:`ElevationSnapshot`), e.g. for segmentation and plots."""
+        height = np.asarray(self._grid.dense("height"), dtype=np.float64)
+        variance = np.asarray(self._grid.dense("variance"), dtype=np.float64)
+        known = np.isfinite(variance)
+        for arr in (height, variance, known):
+            arr.setflags(write=False)
+        return ElevationSnapshot(self.geometry, height, variance, known)

@@ -1,0 +1,188 @@
+"""Depth points in the world frame with a per-point height variance (Fankhauser et al. 2014).
+
+Frames: *camera* is whatever frame the caller's points are in (for MuJoCo's
+``depth_camera``: x right, y up, looking along -z); *body* is the base/IMU frame (x
+forward, y left, z up); *world* is z up. The caller transforms depth pixels with the
+**estimated** base pose (:meth:`BasePose.from_estimate`) or, for an oracle run, with the
+true one (:meth:`BasePose.from_ground_truth`, zero covariance): the map never sees which.
+
+Height variance of a point ``w = R_wb (R_bc c + p_bc) + p_wb`` (Fankhauser 2014, eq. 2-4):
+
+* sensor: the range noise acts along the viewing ray ``u`` (unit, world), so
+  ``σ²_h,sensor = (e_z · u)² σ²_range``; the caller passes ``σ²_range`` per point
+  (for a depth camera with depth noise ``σ_d`` on the optical-axis depth ``d`` of a point
+  at distance ``|c|``, ``σ²_range = σ_d² |c|² / d²``);
+* pose: ``J Σ Jᵀ`` with the 6×6 covariance of the right-invariant error
+  ``(φ, ξ_p)`` of the InEKF (world frame: ``R = exp(-φ) R̂`` to first order, so that
+  ``δw = [ŵ]ₓ φ - ξ_p``). Robot-centric (default, as in Fankhauser 2014): only the attitude
+  error through the lever arm ``r = ŵ - p̂`` counts, ``J = (-r_y, r_x, 0, 0, 0, 0)``; the
+  absolute drift of position and yaw is not a height error of a map that moves with the
+  robot (the map's motion noise, :mod:`stepstone.perception.elevation_map`, covers the
+  relative drift). ``robot_centric=False`` uses the full ``J = (-w_y, w_x, 0, 0, 0, -1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stepstone.errors import ConfigError, SensorError, StepstoneError
+
+FloatArray = NDArray[np.float64]
+
+
+def _array(
+    name: str, value: object, shape: tuple[int | None, ...], error: type[StepstoneError]
+) -> FloatArray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must be a real array of shape {shape}: {exc}") from None
+    ok = arr.ndim == len(shape) and all(s is None or s == n for s, n in zip(shape, arr.shape))
+    if not ok:
+        raise error(f"{name} has shape {arr.shape}: shape {shape} is required (None: any)")
+    if not np.isfinite(arr).all():
+        raise error(f"{name} contains NaN or inf: every entry must be finite")
+    arr.setflags(write=False)
+    return arr
+
+
+def _rotation(name: str, value: object, error: type[StepstoneError]) -> FloatArray:
+    R = _array(name, value, (3, 3), error)
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+        raise error(f"{name} is not a rotation matrix (RᵀR = I, det R = +1 are required)")
+    return R
+
+
+@dataclass(frozen=True)
+class BasePose:
+    """Base pose for the map: ``R_world_body`` (3, 3), ``p_world`` (3,) m, and the (6, 6)
+    covariance (rad², m²) of the right-invariant error ordered (rotation φ, position ξ_p),
+    world frame. A (9, 9) InEKF covariance (R, v, p) is accepted and reduced to its R and
+    p blocks. Zero covariance = ground truth."""
+
+    R_world_body: FloatArray
+    p_world: FloatArray
+    covariance: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "R_world_body", _rotation("R_world_body", self.R_world_body, ConfigError)
+        )
+        object.__setattr__(self, "p_world", _array("p_world", self.p_world, (3,), ConfigError))
+        cov = np.asarray(self.covariance, dtype=np.float64)
+        if cov.shape == (9, 9):
+            keep = np.r_[0:3, 6:9]
+            cov = cov[np.ix_(keep, keep)]
+        cov = _array("covariance", cov, (6, 6), ConfigError)
+        if not np.allclose(cov, cov.T, atol=1e-12) or np.linalg.eigvalsh(cov).min() < -1e-12:
+            raise ConfigError("covariance must be symmetric positive semi-definite (6x6 or 9x9)")
+        object.__setattr__(self, "covariance", cov)
+
+    @classmethod
+    def from_estimate(cls, estimate: Any) -> BasePose:
+        """From an InEKF ``BaseEstimate`` (R_world_body, p_world, 9×9 covariance)."""
+        return cls(estimate.R_world_body, estimate.p_world, estimate.covariance)
+
+    @classmethod
+    def from_ground_truth(cls, base: Any) -> BasePose:
+        """The pose oracle: a ``BaseState`` (``GroundTruth.base``) with zero covariance."""
+        return cls(base.R_world_body, base.p_world, np.zeros((6, 6)))
+
+    @property
+    def yaw_rad(self) -> float:
+        """Heading of the body x axis about world z, rad."""
+        return float(np.arctan2(self.R_world_body[1, 0], self.R_world_body[0, 0]))
+
+
+@dataclass(frozen=True)
+class CameraExtrinsics:
+    """Camera in the body frame: ``R_body_cam`` (3, 3), ``p_body_cam`` (3,) m."""
+
+    R_body_cam: FloatArray
+    p_body_cam: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "R_body_cam", _rotation("R_body_cam", self.R_body_cam, ConfigError)
+        )
+        object.__setattr__(
+            self, "p_body_cam", _array("p_body_cam", self.p_body_cam, (3,), ConfigError)
+        )
+
+    @classmethod
+    def from_mujoco(cls, model: Any, camera: str = "depth_camera") -> CameraExtrinsics:
+        """Read a camera's pose in its parent body (the trunk) from a compiled MjModel."""
+        import mujoco
+
+        cam = model.camera(camera)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.asarray(cam.quat, dtype=np.float64))
+        return cls(R.reshape(3, 3), np.asarray(cam.pos, dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """Points in the world frame, ``xyz_world`` (N, 3) m, with the variance of each point's
+    height ``var_z_m2`` (N,) m² (> 0). Validated: SensorError on bad shapes or values."""
+
+    xyz_world: FloatArray
+    var_z_m2: FloatArray
+
+    def __post_init__(self) -> None:
+        xyz = _array("xyz_world", self.xyz_world, (None, 3), SensorError)
+        var = _array("var_z_m2", self.var_z_m2, (xyz.shape[0],), SensorError)
+        if var.size and not (var.min() > 0.0):
+            raise SensorError("var_z_m2 must be > 0 for every point (a height variance, m²)")
+        object.__setattr__(self, "xyz_world", xyz)
+        object.__setattr__(self, "var_z_m2", var)
+
+    def __len__(self) -> int:
+        return int(self.xyz_world.shape[0])
+
+
+def camera_points_to_world(
+    points_cam: ArrayLike,
+    var_range_m2: ArrayLike,
+    extrinsics: CameraExtrinsics,
+    pose: BasePose,
+    robot_centric: bool = True,
+) -> PointCloud:
+    """World points and height variances from camera-frame points (see the module docstring).
+
+    Args:
+        points_cam: (N, 3) points in the camera frame, m (valid pixels only: NaN/inf raise
+            SensorError; filter dropouts first).
+        var_range_m2: (N,) variance of each point along its viewing ray, m² (≥ 0).
+        extrinsics: camera-in-body pose.
+        pose: base pose (estimate or oracle) and its covariance.
+        robot_centric: propagate only the attitude uncertainty through the lever arm from
+            the base (Fankhauser 2014); False: the full absolute pose uncertainty.
+    """
+    c = _array("points_cam", points_cam, (None, 3), SensorError)
+    var_r = _array("var_range_m2", var_range_m2, (c.shape[0],), SensorError)
+    if var_r.size and var_r.min() < 0.0:
+        raise SensorError("var_range_m2 must be >= 0 (a variance along the ray, m²)")
+    R_wc = pose.R_world_body @ extrinsics.R_body_cam
+    p_wc = pose.R_world_body @ extrinsics.p_body_cam + pose.p_world
+    ray_world = c @ R_wc.T
+    w = ray_world + p_wc
+    dist = np.linalg.norm(c, axis=1)
+    if dist.size and dist.min() <= 0.0:
+        raise SensorError("points_cam contains a point at the camera centre (range 0)")
+    var = (ray_world[:, 2] / dist) ** 2 * var_r
+    cov = pose.covariance
+    if np.any(cov):
+        lever = w - pose.p_world if robot_centric else w
+        jac = np.zeros((c.shape[0], 6))
+        jac[:, 0] = -lever[:, 1]
+        jac[:, 1] = lever[:, 0]
+        if not robot_centric:
+            jac[:, 5] = -1.0
+        var = var + np.einsum("ni,ij,nj->n", jac, cov, jac)
+    # A point straight along a horizontal ray has no height noise from range; keep it
+    # strictly positive so the Kalman information 1/σ² stays finite.
+    return PointCloud(w, np.maximum(var, 1e-12))
