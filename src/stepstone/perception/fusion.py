@@ -1,24 +1,31 @@
 """Per-cell 1-D Kalman fusion of point heights with Mahalanobis gating (vectorised).
 
-The state of a cell is a height ``h`` (m) and its variance ``σ²_p`` (m²); a cell without
-data has ``h = NaN``, ``σ²_p = inf``. A point of height ``z`` and variance ``σ²`` updates
-it as in Fankhauser et al. 2014/2018:
+A cell holds a height ``h`` (m), its variance ``σ²_p`` (m²; ``h = NaN``, ``σ²_p = inf``
+without data), ``center_dist`` (m: how close to the cell centre the data it holds was
+measured, see below) and a rejection ``streak``. A point of height ``z`` and variance
+``σ²`` updates it as in Fankhauser et al. 2014/2018:
 
     h⁺ = (σ²_p z + σ² h) / (σ²_p + σ²),     σ⁺² = σ²_p σ² / (σ²_p + σ²).
 
-Several points per cell per frame: the updates are fused at once in information form,
-``1/σ⁺² = 1/σ²_p + Σ 1/σ²_i``, ``h⁺/σ⁺² = h/σ²_p + Σ z_i/σ²_i`` (``np.bincount``), which is
-*exactly* the sequential Kalman update over the accepted points, in any order.
+*Several points per cell per frame* are fused at once in information form,
+``1/σ⁺² = 1/σ²_p + Σ 1/σ²_i``, ``h⁺/σ⁺² = h/σ²_p + Σ z_i/σ²_i`` (``np.bincount``): exactly
+the sequential Kalman update over the accepted points, in any order.
 
-Gating (batch, against the cell's state at the start of the frame): a point is rejected
-when ``(z - h)² / (σ² + σ²_p) > gate``. Cells without data are seeded by the *median*
-point of the frame (robust to outliers; on a cell that straddles an edge it picks the
-level most of the cell's points lie on), and the frame's points are gated against that
-seed the same way. Re-initialisation: an established cell for which most of a frame's
-points are rejected increments a counter (reset by any frame where most are accepted);
-after ``reinit_after_frames`` such frames in a row the cell is forgotten and re-seeded
-from the current frame, so a changed or badly initialised cell recovers while isolated
-outliers are simply dropped.
+*Gating* (batch, against the cell's state at the start of the frame): a point is rejected
+when ``(z - h)² / (σ² + σ²_p) > gate``.
+
+*Seeding*: the frame's points are sorted by cell and by horizontal distance to the cell
+centre; a cell's *seed* is the median height of its ``k`` points nearest the centre
+(robust to isolated outliers; on a cell that straddles a stone edge it is the level at
+the cell's centre, not the level most points lie on), and ``seed_dist`` the distance of
+the second nearest point. A cell without data takes the seed as its gate reference.
+
+*Re-initialisation*: an established cell is forgotten and re-seeded from the current
+frame when (a) no point of a frame is accepted for ``reinit_after_frames`` frames in a
+row (it keeps receiving consistent points that disagree), or (b) the frame's seed
+disagrees with it (fails the gate) and was measured closer to the cell centre than any
+data it holds (``seed_dist < center_dist``): a cell first seen from far, where a stone's
+face dominated, takes the top's height once the top is seen near its centre.
 """
 
 from __future__ import annotations
@@ -35,8 +42,8 @@ BoolArray = NDArray[np.bool_]
 
 @dataclass(frozen=True)
 class FusionStats:
-    """What one frame did: points given, points inside the map, accepted and rejected
-    (gated out) points, cells that received their first data, cells re-initialised."""
+    """What one frame did: points given, inside the map, accepted and rejected (gated
+    out), cells that got their first data, cells re-initialised."""
 
     n_points: int
     n_in_map: int
@@ -46,81 +53,100 @@ class FusionStats:
     n_reinitialised_cells: int
 
 
-def median_seed(cell: IntArray, z: FloatArray) -> tuple[IntArray, IntArray]:
-    """For points ``(cell, z)`` (M,), return (index of each point's group's lower-median
-    point, group id per point); groups are the points sharing a cell."""
-    z_span = float(z.max() - z.min()) + 1.0
-    key = cell.astype(np.float64) + 0.5 * (z - z.min()) / z_span
+@dataclass(frozen=True)
+class CellLayers:
+    """Flat (n_cells,) storage layers updated in place by :func:`fuse_points`."""
+
+    height: FloatArray
+    variance: FloatArray
+    center_dist: FloatArray
+    streak: NDArray[np.int32]
+
+
+def group_sorted(cell: IntArray, dist: FloatArray, max_dist: float) -> tuple[IntArray, IntArray]:
+    """Order sorting points by (cell, dist) and the start of each cell's run in it;
+    ``0 <= dist <= max_dist``."""
+    key = cell.astype(np.float64) + 0.5 * dist / max_dist
     order = np.argsort(key, kind="stable")
-    c_sorted = cell[order]
-    new_group = np.empty(c_sorted.size, dtype=np.bool_)
-    new_group[0] = True
-    np.not_equal(c_sorted[1:], c_sorted[:-1], out=new_group[1:])
-    starts = np.flatnonzero(new_group)
-    counts = np.diff(np.append(starts, c_sorted.size))
-    median_sorted = starts + (counts - 1) // 2
-    group_sorted = np.repeat(np.arange(starts.size), counts)
-    group = np.empty_like(group_sorted)
-    group[order] = group_sorted
-    return order[median_sorted], group
+    c = cell[order]
+    first = np.empty(c.size, dtype=np.bool_)
+    first[0] = True
+    np.not_equal(c[1:], c[:-1], out=first[1:])
+    return order, np.flatnonzero(first)
+
+
+def _seed(
+    z: FloatArray, var: FloatArray, dist: FloatArray, starts: IntArray, counts: IntArray, k: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per group (sorted arrays): median height of the k nearest points, its variance, and
+    the distance of the second nearest point (the nearest, for a single point)."""
+    used = np.minimum(counts, k)
+    idx = starts[:, None] + np.minimum(np.arange(k)[None, :], used[:, None] - 1)
+    zk = z[idx]
+    # Lower median among the first `used` points (padding repeats the last used one).
+    pick = np.argsort(zk, axis=1)
+    rank = np.take_along_axis(pick, ((used - 1) // 2)[:, None], axis=1)[:, 0]
+    # The padded entries equal the last used one, so sort position (used-1)//2 of the
+    # padded row can land on a padded duplicate; its value is still a used point's value.
+    chosen = np.take_along_axis(idx, rank[:, None], axis=1)[:, 0]
+    second = starts + np.minimum(1, counts - 1)
+    return z[chosen], var[chosen], dist[second]
 
 
 def fuse_points(
-    height: FloatArray,
-    variance: FloatArray,
-    streak: NDArray[np.int32],
+    layers: CellLayers,
     cell: IntArray,
     z: FloatArray,
     var: FloatArray,
+    dist: FloatArray,
+    cell_size_m: float,
     gate: float,
     reinit_after_frames: int,
     min_variance_m2: float,
+    k_nearest: int = 3,
 ) -> tuple[int, int, int, int]:
-    """Fuse points into flat cell layers in place (see the module docstring).
+    """Fuse points into ``layers`` in place (see the module docstring).
 
-    ``height``, ``variance``, ``streak`` are flat (n_cells,) storage layers; ``cell`` (M,)
-    the flat cell of each point, ``z`` (M,) its height, m, ``var`` (M,) its variance, m².
+    ``cell`` (M,) flat cell of each point, ``z`` (M,) height m, ``var`` (M,) variance m²,
+    ``dist`` (M,) horizontal distance to the cell centre m (≤ ``cell_size_m``).
     Returns (n_accepted, n_rejected, n_new_cells, n_reinitialised_cells).
     """
-    n_cells = height.size
     if cell.size == 0:
         return 0, 0, 0, 0
-    prior_var = variance[cell]
-    known = np.isfinite(prior_var)
-    innovation = np.where(known, z - np.where(known, height[cell], 0.0), 0.0)
-    accepted = known & (innovation**2 <= gate * (var + np.where(known, prior_var, 0.0)))
-    rejected_known = known & ~accepted
-    n_acc = np.bincount(cell[accepted], minlength=n_cells)
-    n_rej = np.bincount(cell[rejected_known], minlength=n_cells)
-    touched = (n_acc + n_rej) > 0
-    streak[touched] = np.where(n_rej[touched] > n_acc[touched], streak[touched] + 1, 0)
-    reinit = touched & (streak >= reinit_after_frames)
-    n_reinit = int(np.count_nonzero(reinit))
-    if n_reinit:
-        height[reinit] = np.nan
-        variance[reinit] = np.inf
-        streak[reinit] = 0
-    seeded = ~known | reinit[cell]
-    accepted &= ~seeded
-    n_new = 0
-    if seeded.any():
-        idx = np.flatnonzero(seeded)
-        median, group = median_seed(cell[idx], z[idx])
-        n_new = int(median.size) - n_reinit
-        z_med = z[idx][median][group]
-        v_med = var[idx][median][group]
-        ok = (z[idx] - z_med) ** 2 <= gate * (var[idx] + v_med)
-        accepted[idx[ok]] = True
-    c_acc = cell[accepted]
-    info_pts = 1.0 / var[accepted]
-    s_info = np.bincount(c_acc, weights=info_pts, minlength=n_cells)
-    s_hz = np.bincount(c_acc, weights=info_pts * z[accepted], minlength=n_cells)
-    upd = np.flatnonzero(s_info > 0.0)
-    v_old = variance[upd]
-    info_old = np.where(np.isfinite(v_old), 1.0 / v_old, 0.0)
-    hz_old = np.where(info_old > 0.0, height[upd] * info_old, 0.0)
-    info_new = info_old + s_info[upd]
-    height[upd] = (hz_old + s_hz[upd]) / info_new
-    variance[upd] = np.maximum(1.0 / info_new, min_variance_m2)
+    order, starts = group_sorted(cell, dist, cell_size_m)
+    c, z, var, dist = cell[order], z[order], var[order], dist[order]
+    counts = np.diff(np.append(starts, c.size))
+    group = np.repeat(np.arange(starts.size), counts)
+    gcell = c[starts]
+    seed_z, seed_var, seed_dist = _seed(z, var, dist, starts, counts, k_nearest)
+
+    h, v = layers.height[gcell], layers.variance[gcell]
+    known = np.isfinite(v)
+    h0, v0 = np.where(known, h, 0.0), np.where(known, v, 0.0)
+    ok_state = known[group] & ((z - h0[group]) ** 2 <= gate * (var + v0[group]))
+    n_ok = np.bincount(group, weights=ok_state, minlength=starts.size)
+    streak = np.where(n_ok > 0, 0, layers.streak[gcell] + 1)
+    seed_consistent = (seed_z - h0) ** 2 <= gate * (seed_var + v0)
+    closer = ~seed_consistent & (seed_dist < layers.center_dist[gcell])
+    reinit = known & ((streak >= reinit_after_frames) | closer)
+    seeded = ~known | reinit
+    ref_z = np.where(seeded, seed_z, h0)[group]
+    ref_v = np.where(seeded, seed_var, v0)[group]
+    accepted = (z - ref_z) ** 2 <= gate * (var + ref_v)
+
+    info = np.where(accepted, 1.0 / var, 0.0)
+    s_info = np.bincount(group, weights=info, minlength=starts.size)
+    s_hz = np.bincount(group, weights=info * z, minlength=starts.size)
+    info_old = np.where(known & ~reinit, 1.0 / np.where(known, v, 1.0), 0.0)
+    info_new = info_old + s_info
+    upd = info_new > 0.0
+    new_h = (np.where(info_old > 0.0, h0 * info_old, 0.0) + s_hz) / np.where(upd, info_new, 1.0)
+    layers.height[gcell] = np.where(upd, new_h, np.nan)
+    layers.variance[gcell] = np.where(upd, np.maximum(1.0 / np.where(upd, info_new, 1.0), min_variance_m2), np.inf)
+    cd = np.where(reinit, np.inf, layers.center_dist[gcell])
+    cd = np.where(seeded | seed_consistent, np.minimum(cd, seed_dist), cd)
+    layers.center_dist[gcell] = np.where(upd, cd, np.inf)
+    layers.streak[gcell] = np.where(seeded, 0, streak).astype(np.int32)
     n_accepted = int(np.count_nonzero(accepted))
-    return n_accepted, int(cell.size) - n_accepted, n_new, n_reinit
+    n_reinit = int(np.count_nonzero(reinit))
+    return n_accepted, int(c.size) - n_accepted, int(np.count_nonzero(~known)), n_reinit
