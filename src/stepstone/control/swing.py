@@ -45,7 +45,8 @@ _BINOM3 = np.array([1.0, 3.0, 3.0, 1.0])
 
 def _vec3(name: str, value: npt.ArrayLike) -> FloatArray:
     arr = np.array(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.isfinite(arr).all():
+    # The sum is finite iff every entry is (for these magnitudes), and cheaper to test.
+    if arr.shape != (3,) or not math.isfinite(arr.sum()):
         raise ConfigError(f"{name} must be a finite (3,) vector, got {value!r}")
     return arr
 

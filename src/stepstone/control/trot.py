@@ -183,7 +183,8 @@ class TrotController:
     # --- one step -------------------------------------------------------------------
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
         cfg = self.config
-        state = self._com_state(readings)
+        if readings.oracle is None:
+            self._com_state(readings)  # raises the clear error
         assert readings.oracle is not None
         base = readings.oracle.base
         tau_s = t_s - self._t0
@@ -192,9 +193,12 @@ class TrotController:
         p_feet_body = self._kin.foot_positions_body(q)
         p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
         contact = self._contact(tau_s, readings.foot_contact)
-        desired = self._advance_desired_pose(t_s, state)
         if t_s + 1e-9 >= self._next_mpc_s:
             self._next_mpc_s += cfg.mpc_period_s
+            # The trunk state, the desired heading and the velocity integral are only
+            # needed here, at the MPC rate.
+            state = self._com_state(readings)
+            desired = self._advance_desired_pose(t_s, state)
             # Footholds from the *measured* state (capture-point logic: a foot placed
             # under the desired path instead lets a drifting trunk fall further away).
             self._footholds = self.reference.footholds(

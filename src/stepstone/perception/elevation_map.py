@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stepstone.errors import ConfigError, check_range
-from stepstone.perception.fusion import FusionStats, fuse_points
+from stepstone.perception.fusion import CellLayers, FusionStats, fuse_points
 from stepstone.perception.grid import GridGeometry, RollingGrid, as_xy
 from stepstone.perception.points import BasePose, PointCloud
 
@@ -101,13 +101,16 @@ class ElevationMapConfig:
 
 @dataclass(frozen=True)
 class ElevationSnapshot:
-    """A world-aligned copy of the map: ``height`` (n_x, n_y) m (NaN unknown),
-    ``variance`` m² (inf unknown), ``known`` bool, indexed as ``geometry``."""
+    """A world-aligned copy of the map, indexed as ``geometry``: ``height`` (n_x, n_y) m
+    (NaN unknown), ``variance`` m² (inf unknown), ``known`` bool, and ``center_dist`` m:
+    how near the cell centre its data was measured (distance of the second nearest point
+    of the best frame; inf unknown; 0 for ground truth)."""
 
     geometry: GridGeometry
     height: FloatArray
     variance: FloatArray
     known: BoolArray
+    center_dist: FloatArray
 
     def height_at(self, xy_world: ArrayLike) -> FloatArray:
         """Height (...) at world points (..., 2), m; NaN where unknown or off the grid."""
@@ -122,6 +125,7 @@ class ElevationMap:
         layers: dict[str, tuple[type[np.generic], float]] = {
             "height": (np.float64, np.nan),
             "variance": (np.float64, np.inf),
+            "center_dist": (np.float64, np.inf),
             "streak": (np.int32, 0),
         }
         self._grid = RollingGrid(self.config.resolution_m, self.config.shape, layers)
@@ -169,6 +173,7 @@ class ElevationMap:
             forget = var > cfg.max_variance_m2
             var[forget] = np.inf
             self._grid.layers["height"][forget] = np.nan
+            self._grid.layers["center_dist"][forget] = np.inf
         self._last_pose = pose
         return cleared
 
@@ -177,13 +182,24 @@ class ElevationMap:
         xyz = cloud.xyz_world
         flat, inside = self._grid.storage_index(xyz[:, :2])
         cfg = self.config
+        h = cfg.resolution_m
+        pts = xyz[inside]
+        offset = pts[:, :2] / h - np.floor(pts[:, :2] / h) - 0.5
+        dist = h * np.hypot(offset[:, 0], offset[:, 1])
+        g = self._grid.layers
+        layers = CellLayers(
+            g["height"].reshape(-1),
+            g["variance"].reshape(-1),
+            g["center_dist"].reshape(-1),
+            g["streak"].reshape(-1),  # type: ignore[arg-type]
+        )
         n_acc, n_rej, n_new, n_reinit = fuse_points(
-            self._grid.layers["height"].reshape(-1),
-            self._grid.layers["variance"].reshape(-1),
-            self._grid.layers["streak"].reshape(-1),  # type: ignore[arg-type]
+            layers,
             flat[inside],
-            xyz[inside, 2],
+            pts[:, 2],
             cloud.var_z_m2[inside],
+            dist,
+            h,
             cfg.mahalanobis_gate,
             cfg.reinit_after_frames,
             cfg.min_variance_m2,
@@ -216,7 +232,8 @@ class ElevationMap:
         :class:`ElevationSnapshot`), e.g. for segmentation and plots."""
         height = np.asarray(self._grid.dense("height"), dtype=np.float64)
         variance = np.asarray(self._grid.dense("variance"), dtype=np.float64)
+        center_dist = np.asarray(self._grid.dense("center_dist"), dtype=np.float64)
         known = np.isfinite(variance)
-        for arr in (height, variance, known):
+        for arr in (height, variance, known, center_dist):
             arr.setflags(write=False)
-        return ElevationSnapshot(self.geometry, height, variance, known)
+        return ElevationSnapshot(self.geometry, height, variance, known, center_dist)

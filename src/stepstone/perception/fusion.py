@@ -24,7 +24,7 @@ the second nearest point. A cell without data takes the seed as its gate referen
 frame when (a) no point of a frame is accepted for ``reinit_after_frames`` frames in a
 row (it keeps receiving consistent points that disagree), or (b) the frame's seed
 disagrees with it (fails the gate) and was measured closer to the cell centre than any
-data it holds (``seed_dist < center_dist``): a cell first seen from far, where a stone's
+data it holds (``seed_dist < center_dist``, from at least ``k`` points): a cell first seen from far, where a stone's
 face dominated, takes the top's height once the top is seen near its centre.
 """
 
@@ -81,14 +81,12 @@ def _seed(
     """Per group (sorted arrays): median height of the k nearest points, its variance, and
     the distance of the second nearest point (the nearest, for a single point)."""
     used = np.minimum(counts, k)
-    idx = starts[:, None] + np.minimum(np.arange(k)[None, :], used[:, None] - 1)
-    zk = z[idx]
-    # Lower median among the first `used` points (padding repeats the last used one).
-    pick = np.argsort(zk, axis=1)
-    rank = np.take_along_axis(pick, ((used - 1) // 2)[:, None], axis=1)[:, 0]
-    # The padded entries equal the last used one, so sort position (used-1)//2 of the
-    # padded row can land on a padded duplicate; its value is still a used point's value.
-    chosen = np.take_along_axis(idx, rank[:, None], axis=1)[:, 0]
+    slot = np.arange(k)[None, :]
+    idx = starts[:, None] + np.minimum(slot, used[:, None] - 1)
+    zk = np.where(slot < used[:, None], z[idx], np.inf)
+    # Lower median of the `used` nearest points (the unused slots sort last as +inf).
+    rank = np.argsort(zk, axis=1)[np.arange(starts.size), (used - 1) // 2]
+    chosen = idx[np.arange(starts.size), rank]
     second = starts + np.minimum(1, counts - 1)
     return z[chosen], var[chosen], dist[second]
 
@@ -127,7 +125,7 @@ def fuse_points(
     n_ok = np.bincount(group, weights=ok_state, minlength=starts.size)
     streak = np.where(n_ok > 0, 0, layers.streak[gcell] + 1)
     seed_consistent = (seed_z - h0) ** 2 <= gate * (seed_var + v0)
-    closer = ~seed_consistent & (seed_dist < layers.center_dist[gcell])
+    closer = ~seed_consistent & (counts >= k_nearest) & (seed_dist < layers.center_dist[gcell])
     reinit = known & ((streak >= reinit_after_frames) | closer)
     seeded = ~known | reinit
     ref_z = np.where(seeded, seed_z, h0)[group]
@@ -142,7 +140,9 @@ def fuse_points(
     upd = info_new > 0.0
     new_h = (np.where(info_old > 0.0, h0 * info_old, 0.0) + s_hz) / np.where(upd, info_new, 1.0)
     layers.height[gcell] = np.where(upd, new_h, np.nan)
-    layers.variance[gcell] = np.where(upd, np.maximum(1.0 / np.where(upd, info_new, 1.0), min_variance_m2), np.inf)
+    layers.variance[gcell] = np.where(
+        upd, np.maximum(1.0 / np.where(upd, info_new, 1.0), min_variance_m2), np.inf
+    )
     cd = np.where(reinit, np.inf, layers.center_dist[gcell])
     cd = np.where(seeded | seed_consistent, np.minimum(cd, seed_dist), cd)
     layers.center_dist[gcell] = np.where(upd, cd, np.inf)

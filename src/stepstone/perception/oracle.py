@@ -44,9 +44,10 @@ def oracle_snapshot(
     height = np.asarray(terrain.top_height(geometry.centers_xy()), dtype=np.float64)
     variance = np.full(geometry.shape, float(variance_m2))
     known = np.ones(geometry.shape, dtype=np.bool_)
-    for arr in (height, variance, known):
+    center_dist = np.zeros(geometry.shape)
+    for arr in (height, variance, known, center_dist):
         arr.setflags(write=False)
-    return ElevationSnapshot(geometry, height, variance, known)
+    return ElevationSnapshot(geometry, height, variance, known, center_dist)
 
 
 def oracle_geometry(elevation_map: ElevationMap, pose: BasePose) -> GridGeometry:

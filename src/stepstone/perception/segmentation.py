@@ -53,6 +53,9 @@ class SegmentationConfig:
             Allowed [0, 1].
         max_tilt_deg: largest angle of the fitted normal from vertical. Allowed [0, 90].
         max_roughness_m: largest RMS residual of the plane fit. Allowed [0, 1].
+        max_center_dist_cells: a candidate on the boundary of the candidate region must
+            have been measured within this many cells of its centre (the snapshot's
+            ``center_dist``); ``None`` disables the test. Allowed [0, 1].
     """
 
     margin_m: float = 0.05
@@ -64,6 +67,7 @@ class SegmentationConfig:
     min_support: float = 0.3
     max_tilt_deg: float = 20.0
     max_roughness_m: float = 0.01
+    max_center_dist_cells: float | None = 0.25
 
     def __post_init__(self) -> None:
         check_range("margin_m", self.margin_m, 0.0, 0.5)
@@ -80,6 +84,8 @@ class SegmentationConfig:
         check_range("min_support", self.min_support, 0.0, 1.0)
         check_range("max_tilt_deg", self.max_tilt_deg, 0.0, 90.0)
         check_range("max_roughness_m", self.max_roughness_m, 0.0, 1.0)
+        if self.max_center_dist_cells is not None:
+            check_range("max_center_dist_cells", self.max_center_dist_cells, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -186,6 +192,13 @@ def segment_steppable(
         cand &= z <= ref + cfg.max_step_up_m
     neighbour_max = ndimage.maximum_filter(z, size=3, mode="constant", cval=-np.inf)
     cand &= neighbour_max <= z + cfg.step_tolerance_m
+    if cfg.max_center_dist_cells is not None:
+        # A candidate on the boundary of the candidates must have been measured near its
+        # centre: else (e.g. the top of a stone seen only up to its far edge, the pit
+        # beyond in shadow) the cell may hold a level its centre is not on.
+        interior = ndimage.minimum_filter(cand, size=3, mode="constant", cval=False)
+        near = snapshot.center_dist <= cfg.max_center_dist_cells * h
+        cand &= interior | near
     weight = cand.astype(np.float64)
     # Fit heights relative to the reference to keep the moments well conditioned.
     rel = np.where(cand, height - ref, 0.0)

@@ -131,7 +131,7 @@ class World:
 
     def ground_truth(self) -> GroundTruth:
         d = self.data
-        touching = self.contact_geom_pairs()[:, 0]
+        touching = self.robot_geoms_in_contact()
         return GroundTruth(
             t_s=self.t_s,
             base=self.base_state(),
@@ -142,18 +142,17 @@ class World:
             robot_geoms_in_contact=touching,
         )
 
-    def contact_geom_pairs(self) -> np.ndarray:
-        """(k, 2) array of (robot geom, other geom) for each contact with the environment."""
-        n = self.data.ncon
-        g = np.stack([self.data.contact.geom1[:n], self.data.contact.geom2[:n]], axis=1)
+    def robot_geoms_in_contact(self) -> np.ndarray:
+        """Robot geom ids touching the environment (one entry per contact)."""
+        g = self.data.contact.geom  # (ncon, 2)
         robot = self._robot_geom[g]
         mixed = robot[:, 0] != robot[:, 1]
-        g, robot = g[mixed], robot[mixed]
-        return np.where(robot[:, :1], g, g[:, ::-1])
+        # The robot's geom of each mixed pair: column 0 where it is the robot's, else 1.
+        return np.where(robot[mixed, 0], g[mixed, 0], g[mixed, 1])
 
     def foot_contact_truth(self) -> np.ndarray:
         """(4,) bool: each foot geom touches the environment (not the robot itself)."""
-        return self._feet_among(self.contact_geom_pairs()[:, 0])
+        return self._feet_among(self.robot_geoms_in_contact())
 
     def _feet_among(self, robot_geoms: np.ndarray) -> np.ndarray:
         touching = np.zeros(self.model.ngeom, dtype=bool)
