@@ -15,8 +15,12 @@ app = typer.Typer(
     add_completion=False,
 )
 
-Kind = Annotated[str, typer.Option("--terrain", "-t", help="aligned | staggered | random | flat")]
-KindOnly = Annotated[str, typer.Option("--kind", "-k", help="aligned | staggered | random | flat")]
+Kind = Annotated[
+    str, typer.Option("--terrain", "-t", help="aligned | staggered | random | flat (| slope)")
+]
+KindOnly = Annotated[
+    str, typer.Option("--kind", "-k", help="aligned | staggered | random | flat (| slope)")
+]
 Seed = Annotated[int, typer.Option("--seed", "-s", help="terrain seed (same seed, same course)")]
 
 

@@ -17,6 +17,8 @@ A1's ±``MOTOR_TORQUE_LIMIT_NM`` (:func:`clip_torques` also reports which satura
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
@@ -33,7 +35,7 @@ def clip_torques(
 ) -> tuple[FloatArray, BoolArray]:
     """Clip joint torques to ±limit_nm; returns (clipped torques, mask of saturated joints)."""
     t = np.asarray(tau, dtype=np.float64)
-    if not np.isfinite(t).all():
+    if not math.isfinite(t.sum()):  # finite iff every entry is (for torques)
         raise ConfigError(f"torques must be finite, got {t!r}")
     clipped = np.clip(t, -limit_nm, limit_nm)
     return clipped, np.abs(t) > limit_nm
@@ -62,7 +64,7 @@ def stance_torques(
         ("R_world_body", R, (3, 3)),
         ("forces_world", f, (4, 3)),
     ):
-        if arr.shape != shape or not np.isfinite(arr).all():
+        if arr.shape != shape or not math.isfinite(arr.sum()):
             raise ConfigError(f"{name} must be finite with shape {shape}, got {arr.shape}")
     if c.shape != (4,):
         raise ConfigError(f"contact must have shape (4,), got {c.shape}")

@@ -94,7 +94,7 @@ class TrialMonitor:
             name = self.world.model.geom(int(hit[0])).name
             return OutcomeKind.FALL, f"{name} touched the environment"
         low = truth.p_feet_world[:, 2] < top_z - cfg.gap_depth_m
-        if np.any(low):
+        if low.any():
             leg = int(np.flatnonzero(low)[0])
             return OutcomeKind.FOOT_IN_GAP, f"{a1.LEG_NAMES[leg]} foot in a gap"
         if base.p_world[0] > terrain.goal_x + cfg.goal_margin_m:

@@ -1,7 +1,8 @@
 """stepstone.terrain: seeded stepping-stone courses and their ground truth.
 
 ``make_terrain(TerrainConfig(kind=..., seed=...))`` gives a :class:`Terrain`: its boxes
-(steppable top faces, all at z = 0), the pit floor height, ``is_steppable`` /
+(steppable top faces, all at z = 0 — except the extra ``slope`` kind, an inclined
+plane for orientation tests), the pit floor height, ``is_steppable`` /
 ``top_height`` queries, the gaps along x, and ``mjcf()`` geoms for ``<worldbody>``.
 ``plot_terrain`` (in ``stepstone.terrain.plot``) draws it top-down. See
 ``stepstone.terrain.generators`` for how each kind is built.
@@ -9,6 +10,7 @@
 
 from stepstone.terrain.box import BOX_KINDS, Box
 from stepstone.terrain.config import (
+    ALL_TERRAIN_KINDS,
     BLOCK_LENGTH_M,
     BLOCK_WIDTH_M,
     NOMINAL_FOOT_Y_M,
@@ -21,6 +23,7 @@ from stepstone.terrain.plot import plot_terrain
 from stepstone.terrain.terrain import Terrain
 
 __all__ = [
+    "ALL_TERRAIN_KINDS",
     "BLOCK_LENGTH_M",
     "BLOCK_WIDTH_M",
     "BOX_KINDS",
