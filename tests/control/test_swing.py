@@ -181,3 +181,23 @@ def test_foot_tracks_the_bezier_in_closed_loop(
     assert rms < 0.012, f"RMS tracking error {rms * 100:.2f} cm"  # measured 0.9-1.0 cm
     assert landing < 0.010, f"touchdown error {landing * 100:.2f} cm"  # measured 0.6-0.8 cm
     assert np.linalg.norm(data.site_xpos[site] - p0) > 0.05  # the foot really moved
+
+
+def test_stacked_legs_equal_one_leg_at_a_time() -> None:
+    rng = np.random.default_rng(11)
+    n = 3
+    J = rng.normal(size=(n, 3, 3))
+    p, v, pd, vd = (rng.normal(size=(n, 3)) for _ in range(4))
+    kp, kd = np.array([900.0, 1100.0, 1500.0]), np.array([30.0, 35.0, 40.0])
+    stacked = swing_torques(J, p, v, pd, vd, kp, kd)
+    for i in range(n):
+        np.testing.assert_allclose(
+            stacked[i], swing_torques(J[i], p[i], v[i], pd[i], vd[i], kp, kd)
+        )
+    R = so3.exp(rng.normal(size=3))
+    pb, vb, w = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    P, V = world_to_body_target(pd, vd, pb, vb, R, w)
+    for i in range(n):
+        p1, v1 = world_to_body_target(pd[i], vd[i], pb, vb, R, w)
+        np.testing.assert_allclose(P[i], p1, atol=1e-15)
+        np.testing.assert_allclose(V[i], v1, atol=1e-15)

@@ -156,6 +156,26 @@ class SwingConfig:
                 check_range(f"{name}[{axis}]", g, 0.0, hi)
 
 
+def _stack3(name: str, value: npt.ArrayLike, n: int) -> FloatArray:
+    """(n, 3) finite array from one (3,) vector (broadcast) or a stack of n."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape == (3,):
+        arr = np.broadcast_to(arr, (n, 3))
+    if arr.shape != (n, 3) or not math.isfinite(arr.sum()):
+        raise ConfigError(f"{name} must be finite with shape (3,) or ({n}, 3), got {arr.shape}")
+    return arr
+
+
+def _leading(J: npt.ArrayLike, name: str) -> tuple[FloatArray, int, bool]:
+    arr = np.asarray(J, dtype=np.float64)
+    single = arr.shape == (3, 3)
+    if single:
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[1:] != (3, 3) or not math.isfinite(arr.sum()):
+        raise ConfigError(f"{name} must be finite with shape (3, 3) or (n, 3, 3), got {arr.shape}")
+    return arr, arr.shape[0], single
+
+
 def swing_torques(
     J_body: npt.ArrayLike,
     p_foot_body: npt.ArrayLike,
@@ -166,22 +186,22 @@ def swing_torques(
     kd: npt.ArrayLike,
     f_ff_body: npt.ArrayLike | None = None,
 ) -> FloatArray:
-    """(3,) joint torques of one swing leg: τ = Jᵀ(−K_p (p − p_d) − K_d (ṗ − ṗ_d) + f_ff), N m.
+    """Joint torques of swing legs: τ = Jᵀ(−K_p (p − p_d) − K_d (ṗ − ṗ_d) + f_ff), N m.
 
-    J_body: (3, 3) foot Jacobian of the leg in the trunk frame; positions (m) and
-    velocities (m/s) in the trunk frame; kp, kd: scalars or (3,) diagonal gains;
-    f_ff_body: optional feed-forward force on the foot in the trunk frame, N (default
-    none: the paper's pure PD).
+    J_body: (3, 3) foot Jacobian of one leg in the trunk frame, or (n, 3, 3) for n legs
+    (then the vectors are (n, 3) or shared (3,)); positions (m) and velocities (m/s) in
+    the trunk frame; kp, kd: scalars or (3,) diagonal gains; f_ff_body: optional
+    feed-forward force on the foot in the trunk frame, N (default none: the paper's pure
+    PD).  Returns (3,) for one leg, (n, 3) for n.
     """
-    J = np.asarray(J_body, dtype=np.float64)
-    if J.shape != (3, 3) or not np.isfinite(J).all():
-        raise ConfigError(f"J_body must be a finite (3, 3) matrix, got shape {J.shape}")
-    e_p = _vec3("p_foot_body", p_foot_body) - _vec3("p_des_body", p_des_body)
-    e_v = _vec3("v_foot_body", v_foot_body) - _vec3("v_des_body", v_des_body)
+    J, n, single = _leading(J_body, "J_body")
+    e_p = _stack3("p_foot_body", p_foot_body, n) - _stack3("p_des_body", p_des_body, n)
+    e_v = _stack3("v_foot_body", v_foot_body, n) - _stack3("v_des_body", v_des_body, n)
     force = -_gains("kp", kp) * e_p - _gains("kd", kd) * e_v
     if f_ff_body is not None:
-        force = force + _vec3("f_ff_body", f_ff_body)
-    return np.asarray(J.T @ force, dtype=np.float64)
+        force = force + _stack3("f_ff_body", f_ff_body, n)
+    tau = np.einsum("nij,ni->nj", J, force)  # row l: J_lᵀ f_l
+    return np.asarray(tau[0] if single else tau, dtype=np.float64)
 
 
 def world_to_body_target(
@@ -192,23 +212,22 @@ def world_to_body_target(
     R_world_body: npt.ArrayLike,
     omega_body: npt.ArrayLike,
 ) -> tuple[FloatArray, FloatArray]:
-    """A world-frame foot target (m, m/s) as seen from the moving trunk.
+    """World-frame foot targets (m, m/s) as seen from the moving trunk.
 
     Returns ``(p_body, v_body)`` with p_body = Rᵀ(p_w − p_base) and
-    v_body = Rᵀ(v_w − v_base) − ω_body × p_body (the rate of change of p_body).
+    v_body = Rᵀ(v_w − v_base) − ω_body × p_body (the rate of change of p_body).  The
+    targets may be one (3,) point or a stack (n, 3); the trunk's pose and twist are one.
     """
     R = np.asarray(R_world_body, dtype=np.float64)
-    if R.shape != (3, 3) or not np.isfinite(R).all():
+    if R.shape != (3, 3) or not math.isfinite(R.sum()):
         raise ConfigError(f"R_world_body must be a finite (3, 3) matrix, got shape {R.shape}")
-    p_body = R.T @ (_vec3("p_des_world", p_des_world) - _vec3("p_base_world", p_base_world))
-    v_rel = R.T @ (_vec3("v_des_world", v_des_world) - _vec3("v_base_world", v_base_world))
-    w = _vec3("omega_body", omega_body)
-    w_cross_p = np.array(  # ω × p written out: np.cross costs ~20 µs per call
-        [
-            w[1] * p_body[2] - w[2] * p_body[1],
-            w[2] * p_body[0] - w[0] * p_body[2],
-            w[0] * p_body[1] - w[1] * p_body[0],
-        ]
-    )
-    v_body = v_rel - w_cross_p
+    single = np.shape(p_des_world) == (3,)
+    n = 1 if single else int(np.shape(p_des_world)[0])
+    p_rel = _stack3("p_des_world", p_des_world, n) - _stack3("p_base_world", p_base_world, n)
+    v_rel = _stack3("v_des_world", v_des_world, n) - _stack3("v_base_world", v_base_world, n)
+    w = _stack3("omega_body", omega_body, 1)[0]
+    p_body = p_rel @ R  # rows: Rᵀ p
+    v_body = v_rel @ R - np.cross(w, p_body)
+    if single:
+        return np.asarray(p_body[0], dtype=np.float64), np.asarray(v_body[0], dtype=np.float64)
     return np.asarray(p_body, dtype=np.float64), np.asarray(v_body, dtype=np.float64)

@@ -205,12 +205,11 @@ class TrotController:
                 tau_s, self.schedule, state, self._reference_command(), a1.FOOT_RADIUS_M
             )
             self._solve_mpc(tau_s, state, desired, p_feet_world, self._footholds, contact)
-        footholds = self._footholds
         torques = stance_torques(J, base.R_world_body, self._forces, contact, clip=False)
-        for leg in map(int, np.flatnonzero(~contact)):
-            torques[3 * leg : 3 * leg + 3] = self._swing_leg(
-                leg, tau_s, J[leg], p_feet_body[leg], p_feet_world[leg], dq, footholds[leg], base
-            )
+        swing_legs = [int(leg) for leg in np.flatnonzero(~contact)]
+        if swing_legs:
+            tau_sw = self._swing_legs(swing_legs, tau_s, J, p_feet_body, p_feet_world, dq, base)
+            torques.reshape(4, 3)[swing_legs] = tau_sw
         for leg in map(int, np.flatnonzero(contact)):
             self._swings[leg] = None
         return clip_torques(torques)[0]
@@ -249,33 +248,39 @@ class TrotController:
                 contact[leg] = True
         return contact
 
-    def _swing_leg(
+    def _swing_legs(
         self,
-        leg: int,
+        legs: list[int],
         tau_s: float,
-        J_leg: FloatArray,
-        p_foot_body: FloatArray,
-        p_foot_world: FloatArray,
+        J: FloatArray,
+        p_feet_body: FloatArray,
+        p_feet_world: FloatArray,
         dq: FloatArray,
-        target_world: FloatArray,
         base: BaseState,
     ) -> FloatArray:
+        """(len(legs), 3) swing torques: each leg's Bézier target, tracked by the task-space PD."""
         cfg = self.config.swing
         duration = self.schedule.swing_duration_s
-        phase = self.schedule.swing_phase(tau_s, leg) or 0.0
-        swing = self._swings[leg]
-        if swing is None:
-            swing = SwingTrajectory(p_foot_world, target_world, cfg.apex_height_m, duration)
+        p_des_w = np.empty((len(legs), 3))
+        v_des_w = np.empty((len(legs), 3))
+        for i, leg in enumerate(legs):
+            phase = self.schedule.swing_phase(tau_s, leg) or 0.0
+            target = self._footholds[leg]
+            swing = self._swings[leg]
+            if swing is None:
+                swing = SwingTrajectory(p_feet_world[leg], target, cfg.apex_height_m, duration)
+            elif (
+                phase < self.config.freeze_target_phase
+                and np.linalg.norm(swing.p_end - target) > 1e-3
+            ):
+                swing = SwingTrajectory(swing.p_start, target, cfg.apex_height_m, duration)
             self._swings[leg] = swing
-        elif (
-            phase < self.config.freeze_target_phase
-            and np.linalg.norm(swing.p_end - target_world) > 1e-3
-        ):
-            swing = SwingTrajectory(swing.p_start, target_world, cfg.apex_height_m, duration)
-            self._swings[leg] = swing
-        p_des_w, v_des_w = swing.target_at_time(phase * duration)
+            p_des_w[i], v_des_w[i] = swing.target_at_time(phase * duration)
         p_des_b, v_des_b = world_to_body_target(
             p_des_w, v_des_w, base.p_world, base.v_world, base.R_world_body, base.omega_body
         )
-        v_foot_body = J_leg @ dq[3 * leg : 3 * leg + 3]
-        return swing_torques(J_leg, p_foot_body, v_foot_body, p_des_b, v_des_b, self._kp, self._kd)
+        J_sw = J[legs]
+        v_foot_body = np.einsum("nij,nj->ni", J_sw, dq.reshape(4, 3)[legs])
+        return swing_torques(
+            J_sw, p_feet_body[legs], v_foot_body, p_des_b, v_des_b, self._kp, self._kd
+        )
