@@ -19,9 +19,9 @@ from stepstone.terrain import TerrainConfig, make_terrain
 class _Beside:
     """Runs a controller on ground truth and the estimator beside it."""
 
-    def __init__(self, inner: Controller) -> None:
+    def __init__(self, inner: Controller, config: BaseEstimatorConfig | None = None) -> None:
         self.inner = inner
-        self.estimator = BaseStateEstimator()
+        self.estimator = BaseStateEstimator(config)
         self.errors: list[FloatArray] = []
 
     def reset(self, readings: SensorReadings) -> None:
@@ -46,15 +46,18 @@ def test_standing_robot_estimate_stays_put() -> None:
     assert np.abs(np.array(ctrl.errors)).max() < 0.01
 
 
-def test_trot_drift_is_a_few_percent_of_the_distance() -> None:
-    # The sphere feet roll over the ground during stance, which the filter's
-    # "a foot in contact stays put" model does not know: a few % of distance (measured
-    # ~5.5 %, see benchmarks/inekf_drift.py); anything near 15 % would mean a real bug.
+@pytest.mark.parametrize("rolling_feet", [True, False])
+def test_trot_drift_with_and_without_the_rolling_foot_correction(rolling_feet: bool) -> None:
+    # The sphere feet roll over the ground during stance: without the correction the
+    # filter's "a foot in contact stays put" model loses ~6 % of the distance walked.
     trot = TrotController(TrotControllerConfig(command=VelocityCommand(vx_mps=0.5)))
-    ctrl = _Beside(trot)
+    ctrl = _Beside(trot, BaseEstimatorConfig(rolling_feet=rolling_feet))
     run_trial(_world(), ctrl, RunConfig(duration_s=4.0, record=False))
-    err_xy = np.linalg.norm(ctrl.errors[-1][:2])
-    assert err_xy / (0.5 * 4.0) < 0.10
+    drift = np.linalg.norm(ctrl.errors[-1][:2]) / (0.5 * 4.0)
+    if rolling_feet:
+        assert drift < 0.02
+    else:
+        assert 0.03 < drift < 0.10
 
 
 def test_update_before_reset_and_bad_config() -> None:

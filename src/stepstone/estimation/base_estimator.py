@@ -6,6 +6,16 @@ with the trunk) and the leg measurement (foot positions in the trunk frame from 
 encoders through :class:`~stepstone.robot.kinematics.LegKinematics`, with their
 covariance from encoder noise through the foot Jacobians; contact from the foot sensors)
 — and returns the filter's :class:`BaseEstimate` of the trunk (IMU) pose and velocity.
+
+**Rolling feet.** The filter assumes a foot in contact stays put, but the A1's sphere
+feet roll over the ground as the leg swings through stance: rolling without slipping
+moves the sphere's centre (the point the kinematics measure) by ω_foot × (r ẑ) per unit
+time — about 6 % of the distance walked, all of it unseen by the filter (measured:
+5.7-5.9 % position drift without this correction, ``benchmarks/inekf_drift.py``).
+With ``rolling_feet`` the estimator integrates that displacement Δ_i since each foot's
+touchdown (from the gyro, the leg's joint rates and the estimated attitude) and reports
+the stationary point, centre − Δ_i, to the filter.  The foot-slip noise default is
+raised to 0.05 m/s/√Hz for what rolling and contact compliance still leave.
 """
 
 from __future__ import annotations
@@ -23,6 +33,7 @@ from stepstone.estimation.types import (
     LegMeasurement,
     foot_covariance_from_encoders,
 )
+from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.types import BaseState, SensorReadings
 
@@ -35,9 +46,10 @@ class BaseEstimatorConfig:
     a floor ``min_foot_std_m`` keeps the covariance from collapsing at singular poses.
     """
 
-    inekf: InEKFConfig = field(default_factory=InEKFConfig)
+    inekf: InEKFConfig = field(default_factory=lambda: InEKFConfig(foot_slip_noise_density=0.05))
     encoder_std_rad: float = 2e-3
     min_foot_std_m: float = 2e-3
+    rolling_feet: bool = True
 
     def __post_init__(self) -> None:
         check_range("encoder_std_rad", self.encoder_std_rad, 0.0, 0.5)
@@ -52,6 +64,8 @@ class BaseStateEstimator:
         self._kin = LegKinematics()
         self._ekf: InvariantEKF | None = None
         self._t_last = 0.0
+        self._roll_world = np.zeros((4, 3))  # rolling displacement since touchdown, m
+        self._was_contact = np.zeros(4, dtype=bool)
 
     def reset(self, initial: BaseState, t_s: float) -> None:
         """Start the filter at a known pose (e.g. the spawn pose on the start platform)."""
@@ -67,6 +81,8 @@ class BaseStateEstimator:
             ),
         )
         self._t_last = t_s
+        self._roll_world[:] = 0.0
+        self._was_contact[:] = False
 
     def update(self, readings: SensorReadings) -> BaseEstimate:
         """Propagate with the IMU over the time since the last reading, then correct."""
@@ -76,11 +92,35 @@ class BaseStateEstimator:
         if dt > 0.0:
             self._ekf.propagate(ImuSample(readings.gyro_body, readings.accel_body, dt))
             self._t_last = readings.t_s
-        q = readings.q_joints
+        q, contact = readings.q_joints, readings.foot_contact
         J = self._kin.foot_jacobians_body(q)
         cov = foot_covariance_from_encoders(J, self.config.encoder_std_rad)
         cov = cov + (self.config.min_foot_std_m**2) * np.eye(3)
-        self._ekf.correct(
-            LegMeasurement(readings.foot_contact, self._kin.foot_positions_body(q), cov)
-        )
+        p_feet = self._kin.foot_positions_body(q)
+        if self.config.rolling_feet:
+            R = self._ekf.estimate().R_world_body
+            self._roll_world[~self._was_contact] = 0.0  # touchdown: start a new stance
+            v_roll = self._rolling_velocity_world(q, readings.dq_joints, readings.gyro_body, R)
+            self._roll_world[contact] += max(dt, 0.0) * v_roll[contact]
+            p_feet = p_feet - self._roll_world @ R  # rows: Rᵀ Δ_i
+        self._was_contact = contact.copy()
+        self._ekf.correct(LegMeasurement(contact, p_feet, cov))
         return self._ekf.estimate()
+
+    @staticmethod
+    def _rolling_velocity_world(
+        q: np.ndarray, dq: np.ndarray, gyro_body: np.ndarray, R_world_body: np.ndarray
+    ) -> np.ndarray:
+        """(4, 3) centre velocity of each foot sphere rolling without slip on level ground.
+
+        The sphere turns with the calf: ω_foot = ω_trunk + q̇_hip x̂ + (q̇_thigh + q̇_calf) ŷ',
+        with ŷ' the pitch axis after the hip abduction; its centre moves by
+        ω_foot × (r ẑ_world).
+        """
+        qh, dqj = q.reshape(4, 3), dq.reshape(4, 3)
+        c, s = np.cos(qh[:, 0]), np.sin(qh[:, 0])
+        pitch_axis = np.stack([np.zeros(4), c, s], axis=1)  # R_x(q_hip) ŷ in the trunk frame
+        omega_body = gyro_body + dqj[:, :1] * np.array([1.0, 0.0, 0.0])
+        omega_body = omega_body + (dqj[:, 1] + dqj[:, 2])[:, None] * pitch_axis
+        omega_world = omega_body @ R_world_body.T
+        return np.cross(omega_world, np.array([0.0, 0.0, a1.FOOT_RADIUS_M]))
