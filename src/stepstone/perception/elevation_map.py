@@ -15,8 +15,11 @@ Per frame (:meth:`ElevationMap.update`):
    previous frame, so old cells become less certain as the robot moves; a cell whose
    variance passes ``max_variance_m2`` is forgotten;
 2. *fusion* of the frame's world points (:mod:`stepstone.perception.fusion`: per-cell
-   Kalman update in information form, Mahalanobis gate, median seeding,
-   re-initialisation after ``reinit_after_frames`` mostly-rejected frames).
+   Kalman update in information form, Mahalanobis gate, seeding from the highest
+   cluster of points, re-initialisation after ``reinit_after_frames`` frames in which a
+   cell accepted nothing or when a consistent higher surface appears), plus the per-cell
+   evidence the segmentation uses for sharp edges (which quadrants around the centre hold
+   accepted points; how many points fell below the cell's level).
 
 The pose passed in decides the frame: the InEKF estimate normally, ground truth for the
 pose oracle (:meth:`~stepstone.perception.points.BasePose.from_ground_truth`).
@@ -53,13 +56,16 @@ class ElevationMapConfig:
             sees 0.3–1.6 m ahead, the hind feet are 0.2 m behind.
         mahalanobis_gate: squared Mahalanobis distance above which a point is rejected
             (9 = 3 σ). Allowed [1, 1e4].
-        reinit_after_frames: consecutive mostly-rejected frames after which a cell is
-            re-seeded. Allowed [1, 1000].
+        reinit_after_frames: consecutive frames in which a cell received points but
+            accepted none, after which it is re-seeded. Allowed [1, 1000].
         min_variance_m2: floor of a cell's variance. Allowed [0, 1e-2].
         max_variance_m2: a cell whose variance grows past this is forgotten. Allowed
             (0, 10].
         motion_noise_m2_per_m: variance added per metre the base moves. Allowed [0, 1].
         motion_noise_m2_per_rad: variance added per radian the base turns. Allowed [0, 1].
+        quadrant_max_xy_std_cells: a point tells on which side of its cell's centre the
+            cell's level lies (``ElevationSnapshot.covers_center``) only if its horizontal
+            std (``PointCloud.var_xy_m2``) is at most this many cells. Allowed [0, 10].
     """
 
     resolution_m: float = 0.0125
@@ -72,6 +78,7 @@ class ElevationMapConfig:
     max_variance_m2: float = 0.05**2
     motion_noise_m2_per_m: float = 1e-4
     motion_noise_m2_per_rad: float = 1e-4
+    quadrant_max_xy_std_cells: float = 0.2
 
     def __post_init__(self) -> None:
         check_range("resolution_m", self.resolution_m, 0.005, 0.2)
@@ -91,6 +98,7 @@ class ElevationMapConfig:
         check_range("max_variance_m2", self.max_variance_m2, 1e-12, 10.0)
         check_range("motion_noise_m2_per_m", self.motion_noise_m2_per_m, 0.0, 1.0)
         check_range("motion_noise_m2_per_rad", self.motion_noise_m2_per_rad, 0.0, 1.0)
+        check_range("quadrant_max_xy_std_cells", self.quadrant_max_xy_std_cells, 0.0, 10.0)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -102,19 +110,30 @@ class ElevationMapConfig:
 @dataclass(frozen=True)
 class ElevationSnapshot:
     """A world-aligned copy of the map, indexed as ``geometry``: ``height`` (n_x, n_y) m
-    (NaN unknown), ``variance`` m² (inf unknown), ``known`` bool, and ``center_dist`` m:
-    how near the cell centre its data was measured (distance of the second nearest point
-    of the best frame; inf unknown; 0 for ground truth)."""
+    (NaN unknown), ``variance`` m² (inf unknown), ``known`` bool, and ``covers_center``
+    bool: the points the cell accepted span a box around its centre (the cell's level is
+    the level *at* its centre, not only somewhere in the cell), and ``drop_fraction``:
+    the fraction of its points that fell below its level, of ``n_below`` points (0
+    without data; see :mod:`stepstone.perception.fusion`)."""
 
     geometry: GridGeometry
     height: FloatArray
     variance: FloatArray
     known: BoolArray
-    center_dist: FloatArray
+    covers_center: BoolArray
+    drop_fraction: FloatArray
+    n_below: NDArray[np.int32]
 
     def height_at(self, xy_world: ArrayLike) -> FloatArray:
         """Height (...) at world points (..., 2), m; NaN where unknown or off the grid."""
         return self.geometry.sample(self.height, xy_world, np.nan)
+
+
+_FORGET = {"height": np.nan, "streak": 0, "above_streak": 0, "quadrants": 0}
+_FORGET |= {"n_accepted": 0, "n_below": 0}
+
+
+_LAYERS = ("height", "variance", "streak", "above_streak", "quadrants", "n_accepted", "n_below")
 
 
 class ElevationMap:
@@ -125,8 +144,11 @@ class ElevationMap:
         layers: dict[str, tuple[type[np.generic], float]] = {
             "height": (np.float64, np.nan),
             "variance": (np.float64, np.inf),
-            "center_dist": (np.float64, np.inf),
             "streak": (np.int32, 0),
+            "above_streak": (np.int32, 0),
+            "quadrants": (np.uint8, 0),
+            "n_accepted": (np.int32, 0),
+            "n_below": (np.int32, 0),
         }
         self._grid = RollingGrid(self.config.resolution_m, self.config.shape, layers)
         self._last_pose: BasePose | None = None
@@ -172,40 +194,38 @@ class ElevationMap:
             var += noise  # inf stays inf
             forget = var > cfg.max_variance_m2
             var[forget] = np.inf
-            self._grid.layers["height"][forget] = np.nan
-            self._grid.layers["center_dist"][forget] = np.inf
+            for name, fill in _FORGET.items():
+                self._grid.layers[name][forget] = fill
         self._last_pose = pose
         return cleared
 
     def integrate(self, cloud: PointCloud) -> FusionStats:
         """Fuse world points into the current window (no move, no motion noise)."""
         xyz = cloud.xyz_world
-        flat, inside = self._grid.storage_index(xyz[:, :2])
         cfg = self.config
-        h = cfg.resolution_m
-        pts = xyz[inside]
-        offset = pts[:, :2] / h - np.floor(pts[:, :2] / h) - 0.5
-        dist = h * np.hypot(offset[:, 0], offset[:, 1])
+        inside, flat, quadrant = self._grid.locate(xyz)
+        if cloud.var_xy_m2 is not None:
+            # Only points placed to within a fraction of a cell say where the level is.
+            vague = (
+                cloud.var_xy_m2[inside] > (cfg.quadrant_max_xy_std_cells * cfg.resolution_m) ** 2
+            )
+            quadrant[vague] = 4
         g = self._grid.layers
         layers = CellLayers(
-            g["height"].reshape(-1),
-            g["variance"].reshape(-1),
-            g["center_dist"].reshape(-1),
-            g["streak"].reshape(-1),  # type: ignore[arg-type]
+            *(g[n].reshape(-1) for n in _LAYERS),
         )
         n_acc, n_rej, n_new, n_reinit = fuse_points(
             layers,
-            flat[inside],
-            pts[:, 2],
+            flat,
+            xyz[inside, 2],
             cloud.var_z_m2[inside],
-            dist,
-            h,
+            quadrant,
             cfg.mahalanobis_gate,
             cfg.reinit_after_frames,
             cfg.min_variance_m2,
         )
         self.n_frames += 1
-        return FusionStats(len(cloud), int(inside.sum()), n_acc, n_rej, n_new, n_reinit)
+        return FusionStats(len(cloud), int(inside.size), n_acc, n_rej, n_new, n_reinit)
 
     def update(self, cloud: PointCloud, pose: BasePose) -> FusionStats:
         """One frame: :meth:`move_with` ``pose`` (the pose the points were transformed
@@ -232,8 +252,13 @@ class ElevationMap:
         :class:`ElevationSnapshot`), e.g. for segmentation and plots."""
         height = np.asarray(self._grid.dense("height"), dtype=np.float64)
         variance = np.asarray(self._grid.dense("variance"), dtype=np.float64)
-        center_dist = np.asarray(self._grid.dense("center_dist"), dtype=np.float64)
+        q = self._grid.dense("quadrants")
+        # Accepted points on both sides of the centre along x (bits 0|2 and 1|3) and y.
+        covers = ((q & 5) > 0) & ((q & 10) > 0) & ((q & 3) > 0) & ((q & 12) > 0)
+        n_acc = self._grid.dense("n_accepted").astype(np.float64)
+        n_below = np.asarray(self._grid.dense("n_below"), dtype=np.int32)
+        drop = n_below / np.maximum(n_acc + n_below, 1.0)
         known = np.isfinite(variance)
-        for arr in (height, variance, known, center_dist):
+        for arr in (height, variance, known, covers, drop, n_below):
             arr.setflags(write=False)
-        return ElevationSnapshot(self.geometry, height, variance, known, center_dist)
+        return ElevationSnapshot(self.geometry, height, variance, known, covers, drop, n_below)

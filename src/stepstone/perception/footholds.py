@@ -20,7 +20,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
 from stepstone.errors import ConfigError
 from stepstone.perception.grid import GridGeometry, as_xy
@@ -56,13 +55,7 @@ class FootholdMap:
         self.steppable = mask
         self.height = z
         self.n_steppable = int(mask.sum())
-        if self.n_steppable:
-            # For every cell, the index of the nearest steppable cell (centre to centre).
-            _, idx = ndimage.distance_transform_edt(~mask, return_indices=True)
-            self._nearest = np.asarray(idx, dtype=np.int64)
-        else:
-            self._nearest = np.zeros((2, *geometry.shape), dtype=np.int64)
-        for arr in (self.steppable, self.height, self._nearest):
+        for arr in (self.steppable, self.height):
             arr.setflags(write=False)
 
     @classmethod
@@ -100,29 +93,31 @@ class FootholdMap:
             here = self.is_steppable(flat)
             dist[here] = 0.0
             for k in np.flatnonzero(~here):
-                point, d = self._nearest_one(flat[k])
-                if d <= radius:
-                    out[k], dist[k] = point, d
+                found_k = self._nearest_one(flat[k], radius)
+                if found_k is not None:
+                    out[k], dist[k] = found_k
         found = dist <= radius
         return NearestFoothold(
             out.reshape(xy.shape), found.reshape(xy.shape[:-1]), dist.reshape(xy.shape[:-1])
         )
 
-    def _nearest_one(self, q: FloatArray) -> tuple[FloatArray, float]:
-        """Exact nearest steppable cell centre to ``q``: the distance transform's answer
-        for ``q``'s (clipped) cell bounds the distance; search the cells within it."""
+    def _nearest_one(self, q: FloatArray, radius: float) -> tuple[FloatArray, float] | None:
+        """The steppable cell centre nearest ``q`` within ``radius`` (m), by an exact
+        search of the cells in the square window around it; None if there is none."""
         g = self.geometry
         h, (ox, oy) = g.resolution_m, g.origin_xy
-        ix, iy, _ = g.cell_index(q)
-        jx, jy = int(self._nearest[0, ix, iy]), int(self._nearest[1, ix, iy])
-        bound = math.hypot(ox + (jx + 0.5) * h - q[0], oy + (jy + 0.5) * h - q[1])
-        x0 = max(0, math.floor((q[0] - bound - ox) / h - 0.5))
-        x1 = min(g.shape[0], math.ceil((q[0] + bound - ox) / h + 0.5))
-        y0 = max(0, math.floor((q[1] - bound - oy) / h - 0.5))
-        y1 = min(g.shape[1], math.ceil((q[1] + bound - oy) / h + 0.5))
+        x0 = max(0, math.floor((q[0] - radius - ox) / h - 0.5))
+        x1 = min(g.shape[0], math.ceil((q[0] + radius - ox) / h + 0.5))
+        y0 = max(0, math.floor((q[1] - radius - oy) / h - 0.5))
+        y1 = min(g.shape[1], math.ceil((q[1] + radius - oy) / h + 0.5))
+        if x0 >= x1 or y0 >= y1:
+            return None
         sx, sy = np.nonzero(self.steppable[x0:x1, y0:y1])
+        if sx.size == 0:
+            return None
         cx = ox + (sx + x0 + 0.5) * h
         cy = oy + (sy + y0 + 0.5) * h
         d2 = (cx - q[0]) ** 2 + (cy - q[1]) ** 2
         best = int(np.argmin(d2))
-        return np.array([cx[best], cy[best]]), float(math.sqrt(d2[best]))
+        d = math.sqrt(float(d2[best]))
+        return (np.array([cx[best], cy[best]]), d) if d <= radius else None

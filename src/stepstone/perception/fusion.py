@@ -1,9 +1,12 @@
 """Per-cell 1-D Kalman fusion of point heights with Mahalanobis gating (vectorised).
 
-A cell holds a height ``h`` (m), its variance ``σ²_p`` (m²; ``h = NaN``, ``σ²_p = inf``
-without data), ``center_dist`` (m: how close to the cell centre the data it holds was
-measured, see below) and a rejection ``streak``. A point of height ``z`` and variance
-``σ²`` updates it as in Fankhauser et al. 2014/2018:
+A cell holds a height ``h`` (m) and its variance ``σ²_p`` (m²; ``h = NaN``, ``σ²_p = inf``
+without data), a rejection ``streak``, ``quadrants``: 4 bits saying in which quadrants
+around the cell centre (x-y-, x+y-, x-y+, x+y+) it has accepted points, and the counts of
+points it accepted and of points it rejected *below* its height since it was seeded
+(a cell where many points fall below its level holds a drop: a slot narrower than a
+cell, or a stone's edge; :mod:`stepstone.perception.segmentation` uses both). A point
+of height ``z`` and variance ``σ²`` updates it as in Fankhauser et al. 2014/2018:
 
     h⁺ = (σ²_p z + σ² h) / (σ²_p + σ²),     σ⁺² = σ²_p σ² / (σ²_p + σ²).
 
@@ -14,18 +17,22 @@ the sequential Kalman update over the accepted points, in any order.
 *Gating* (batch, against the cell's state at the start of the frame): a point is rejected
 when ``(z - h)² / (σ² + σ²_p) > gate``.
 
-*Seeding*: the frame's points are sorted by cell and by horizontal distance to the cell
-centre; a cell's *seed* is the median height of its ``k`` points nearest the centre
-(robust to isolated outliers; on a cell that straddles a stone edge it is the level at
-the cell's centre, not the level most points lie on), and ``seed_dist`` the distance of
-the second nearest point. A cell without data takes the seed as its gate reference.
+*Seed* of a cell in a frame: the middle point of its highest *cluster*, the highest run
+of ``cluster_size`` points (by height; all of them if the cell got fewer) spanning at
+most ``sqrt(cluster_tightness · (σ²_a + σ²_b))`` between its end points a, b (the cell's
+median if there is none). A 2.5-D map holds the upper
+envelope (as Fankhauser's, where a higher point overrides): on a cell that straddles a
+stone edge the stone's top wins over the points on its face and on the pit floor, while
+an isolated outlier cannot form a cluster. A cell without data is gated against its seed.
 
 *Re-initialisation*: an established cell is forgotten and re-seeded from the current
-frame when (a) no point of a frame is accepted for ``reinit_after_frames`` frames in a
-row (it keeps receiving consistent points that disagree), or (b) the frame's seed
-disagrees with it (fails the gate) and was measured closer to the cell centre than any
-data it holds (``seed_dist < center_dist``, from at least ``k`` points): a cell first seen from far, where a stone's
-face dominated, takes the top's height once the top is seen near its centre.
+frame when (a) none of a frame's points is accepted for ``reinit_after_frames`` frames
+in a row (it keeps receiving points that disagree with it), or (b) even the lowest point
+of the frame's seed cluster lies above the cell beyond the gate (a higher surface), if
+that cluster has ``cluster_size`` points or this happened ``reinit_after_frames`` frames
+in a row (``above_streak``; sparse cells, robust to a single outlier).
+Only the points of cells that may need a seed (new cells, cells with a point rejected
+above them, cells with nothing accepted) are sorted, so a steady-state frame is cheap.
 """
 
 from __future__ import annotations
@@ -59,15 +66,18 @@ class CellLayers:
 
     height: FloatArray
     variance: FloatArray
-    center_dist: FloatArray
     streak: NDArray[np.int32]
+    above_streak: NDArray[np.int32]
+    quadrants: NDArray[np.uint8]
+    n_accepted: NDArray[np.int32]
+    n_below: NDArray[np.int32]
 
 
-def group_sorted(cell: IntArray, dist: FloatArray, max_dist: float) -> tuple[IntArray, IntArray]:
-    """Order sorting points by (cell, dist) and the start of each cell's run in it;
-    ``0 <= dist <= max_dist``."""
-    key = cell.astype(np.float64) + 0.5 * dist / max_dist
-    order = np.argsort(key, kind="stable")
+def group_by_cell(cell: IntArray, z: FloatArray) -> tuple[IntArray, IntArray]:
+    """Order sorting points by (cell, z), and the start of each cell's run in it."""
+    z_min = float(z.min())
+    key = cell.astype(np.float64) + 0.5 * (z - z_min) / (float(z.max()) - z_min + 1.0)
+    order = np.argsort(key)
     c = cell[order]
     first = np.empty(c.size, dtype=np.bool_)
     first[0] = True
@@ -75,20 +85,28 @@ def group_sorted(cell: IntArray, dist: FloatArray, max_dist: float) -> tuple[Int
     return order, np.flatnonzero(first)
 
 
-def _seed(
-    z: FloatArray, var: FloatArray, dist: FloatArray, starts: IntArray, counts: IntArray, k: int
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per group (sorted arrays): median height of the k nearest points, its variance, and
-    the distance of the second nearest point (the nearest, for a single point)."""
-    used = np.minimum(counts, k)
-    slot = np.arange(k)[None, :]
-    idx = starts[:, None] + np.minimum(slot, used[:, None] - 1)
-    zk = np.where(slot < used[:, None], z[idx], np.inf)
-    # Lower median of the `used` nearest points (the unused slots sort last as +inf).
-    rank = np.argsort(zk, axis=1)[np.arange(starts.size), (used - 1) // 2]
-    chosen = idx[np.arange(starts.size), rank]
-    second = starts + np.minimum(1, counts - 1)
-    return z[chosen], var[chosen], dist[second]
+def highest_cluster(
+    z: FloatArray, var: FloatArray, starts: IntArray, size: int, tight: float
+) -> tuple[IntArray, IntArray]:
+    """Seed of each group, in arrays sorted by group, then z: the highest run of
+    s = min(size, count) consecutive points spanning at most ``tight`` (squared, in units
+    of the two end points' summed variance). Returns (middle point, lowest point) of that
+    run; both are the group's lower median where no run qualifies."""
+    counts = np.diff(np.append(starts, z.size))
+    group_start = np.repeat(starts, counts)
+    s = np.repeat(np.minimum(size, counts), counts)
+    pos = np.arange(z.size)
+    below = pos - (s - 1)
+    ok = below >= group_start
+    lo = np.maximum(below, 0)
+    ok &= (z - z[lo]) ** 2 <= tight * (var + var[lo])
+    best = np.maximum.reduceat(np.where(ok, pos, -1), starts)
+    median = starts + (counts - 1) // 2
+    size_g = np.minimum(size, counts)
+    top = np.where(best >= 0, best, median)
+    return np.where(best >= 0, top - (size_g - 1) // 2, median), np.where(
+        best >= 0, top - (size_g - 1), median
+    )
 
 
 def fuse_points(
@@ -96,57 +114,92 @@ def fuse_points(
     cell: IntArray,
     z: FloatArray,
     var: FloatArray,
-    dist: FloatArray,
-    cell_size_m: float,
+    quadrant: NDArray[np.uint8],
     gate: float,
     reinit_after_frames: int,
     min_variance_m2: float,
-    k_nearest: int = 3,
+    cluster_size: int = 3,
+    cluster_tightness: float = 1.0,
 ) -> tuple[int, int, int, int]:
     """Fuse points into ``layers`` in place (see the module docstring).
 
-    ``cell`` (M,) flat cell of each point, ``z`` (M,) height m, ``var`` (M,) variance m²,
-    ``dist`` (M,) horizontal distance to the cell centre m (≤ ``cell_size_m``).
+    ``cell`` (M,) flat cell of each point, ``z`` (M,) height m, ``var`` (M,) variance m²
+    (> 0), ``quadrant`` (M,) 0..3 = (x ≥ centre) + 2 (y ≥ centre), 4 = unknown (the
+    point's horizontal position is too uncertain to tell).
     Returns (n_accepted, n_rejected, n_new_cells, n_reinitialised_cells).
     """
+    n = layers.height.size
     if cell.size == 0:
         return 0, 0, 0, 0
-    order, starts = group_sorted(cell, dist, cell_size_m)
-    c, z, var, dist = cell[order], z[order], var[order], dist[order]
-    counts = np.diff(np.append(starts, c.size))
-    group = np.repeat(np.arange(starts.size), counts)
-    gcell = c[starts]
-    seed_z, seed_var, seed_dist = _seed(z, var, dist, starts, counts, k_nearest)
-
-    h, v = layers.height[gcell], layers.variance[gcell]
-    known = np.isfinite(v)
-    h0, v0 = np.where(known, h, 0.0), np.where(known, v, 0.0)
-    ok_state = known[group] & ((z - h0[group]) ** 2 <= gate * (var + v0[group]))
-    n_ok = np.bincount(group, weights=ok_state, minlength=starts.size)
-    streak = np.where(n_ok > 0, 0, layers.streak[gcell] + 1)
-    seed_consistent = (seed_z - h0) ** 2 <= gate * (seed_var + v0)
-    closer = ~seed_consistent & (counts >= k_nearest) & (seed_dist < layers.center_dist[gcell])
-    reinit = known & ((streak >= reinit_after_frames) | closer)
-    seeded = ~known | reinit
-    ref_z = np.where(seeded, seed_z, h0)[group]
-    ref_v = np.where(seeded, seed_var, v0)[group]
-    accepted = (z - ref_z) ** 2 <= gate * (var + ref_v)
-
+    innovation = z - layers.height[cell]  # NaN for cells without data
+    accepted = innovation * innovation <= gate * (var + layers.variance[cell])  # NaN: False
+    # A code per point: accepted, by quadrant (0..3, 4 = position too vague); rejected
+    # below the cell (5); rejected above it, or the cell has no data (6).
+    code = 6 - (innovation < 0.0).astype(np.int64)
+    code[accepted] = quadrant[accepted]
+    tally = np.bincount(code * n + cell, minlength=7 * n).reshape(7, n)
+    n_ok = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
+    observed = (n_ok + tally[5] + tally[6]) > 0
+    known = np.isfinite(layers.variance)
+    new = observed & ~known
+    streak = layers.streak
+    streak[observed] = np.where(n_ok[observed] > 0, 0, streak[observed] + 1)
+    maybe = new | (known & observed & ((streak >= reinit_after_frames) | (tally[6] > 0)))
+    above_before = layers.above_streak[maybe]
+    layers.above_streak[observed] = 0
+    sub = np.flatnonzero(maybe[cell])
+    reinit = np.zeros(n, dtype=np.bool_)
+    if sub.size:
+        order, starts = group_by_cell(cell[sub], z[sub])
+        idx = sub[order]
+        mid, low = highest_cluster(z[idx], var[idx], starts, cluster_size, cluster_tightness)
+        seed, low = idx[mid], idx[low]
+        gcell = cell[idx[starts]]
+        counts = np.diff(np.append(starts, idx.size))
+        h0, v0 = layers.height[gcell], layers.variance[gcell]
+        is_known = known[gcell]
+        above = is_known & (z[low] > h0) & ((z[low] - h0) ** 2 > gate * (var[low] + v0))
+        # gcell lists the cells of `maybe` in increasing order, as above_before does.
+        above_streak = np.where(above, above_before + 1, 0)
+        layers.above_streak[gcell] = above_streak
+        above &= (counts >= cluster_size) | (above_streak >= reinit_after_frames)
+        re = is_known & ((streak[gcell] >= reinit_after_frames) | above)
+        reinit[gcell] = re
+        seeded = ~is_known | re
+        # Points of seeded cells are gated against the seed instead of the state.
+        by_seed = np.repeat(seeded, counts)
+        pts = idx[by_seed]
+        d = z[pts] - np.repeat(z[seed][seeded], counts[seeded])
+        ok = d * d <= gate * (var[pts] + np.repeat(var[seed][seeded], counts[seeded]))
+        accepted[pts] = ok
+        new_code = np.where(ok, quadrant[pts], 6 - (d < 0.0))
+        n_seeded = int(seeded.sum())
+        g = np.repeat(np.arange(n_seeded), counts[seeded])  # seeded group of each point
+        delta = np.bincount(new_code * n_seeded + g, minlength=7 * n_seeded)
+        delta -= np.bincount(code[pts] * n_seeded + g, minlength=7 * n_seeded)
+        tally[:, gcell[seeded]] += delta.reshape(7, n_seeded)
+        for layer in (
+            streak,
+            layers.above_streak,
+            layers.quadrants,
+            layers.n_accepted,
+            layers.n_below,
+        ):
+            layer[gcell[seeded]] = 0
     info = np.where(accepted, 1.0 / var, 0.0)
-    s_info = np.bincount(group, weights=info, minlength=starts.size)
-    s_hz = np.bincount(group, weights=info * z, minlength=starts.size)
-    info_old = np.where(known & ~reinit, 1.0 / np.where(known, v, 1.0), 0.0)
-    info_new = info_old + s_info
-    upd = info_new > 0.0
-    new_h = (np.where(info_old > 0.0, h0 * info_old, 0.0) + s_hz) / np.where(upd, info_new, 1.0)
-    layers.height[gcell] = np.where(upd, new_h, np.nan)
-    layers.variance[gcell] = np.where(
-        upd, np.maximum(1.0 / np.where(upd, info_new, 1.0), min_variance_m2), np.inf
-    )
-    cd = np.where(reinit, np.inf, layers.center_dist[gcell])
-    cd = np.where(seeded | seed_consistent, np.minimum(cd, seed_dist), cd)
-    layers.center_dist[gcell] = np.where(upd, cd, np.inf)
-    layers.streak[gcell] = np.where(seeded, 0, streak).astype(np.int32)
-    n_accepted = int(np.count_nonzero(accepted))
-    n_reinit = int(np.count_nonzero(reinit))
-    return n_accepted, int(c.size) - n_accepted, int(np.count_nonzero(~known)), n_reinit
+    s_info = np.bincount(cell, weights=info, minlength=n)
+    s_hz = np.bincount(cell, weights=info * z, minlength=n)
+    upd = np.flatnonzero(s_info > 0.0)
+    keep = known[upd] & ~reinit[upd]
+    info_old = np.where(keep, 1.0 / np.where(keep, layers.variance[upd], 1.0), 0.0)
+    hz_old = np.where(keep, layers.height[upd], 0.0) * info_old
+    info_new = info_old + s_info[upd]
+    layers.height[upd] = (hz_old + s_hz[upd]) / info_new
+    layers.variance[upd] = np.maximum(1.0 / info_new, min_variance_m2)
+    for q in range(4):
+        layers.quadrants[tally[q] > 0] |= np.uint8(1 << q)
+    n_acc_cells = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
+    layers.n_accepted[:] += n_acc_cells.astype(np.int32)
+    layers.n_below[:] += tally[5].astype(np.int32)
+    n_accepted = int(n_acc_cells.sum())
+    return n_accepted, int(cell.size) - n_accepted, int(new.sum()), int(reinit.sum())

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -142,7 +143,7 @@ class RollingGrid:
         self.resolution_m = float(resolution_m)
         self.shape = (int(shape[0]), int(shape[1]))
         self._fill = {name: fill for name, (_, fill) in layers.items()}
-        self.layers: dict[str, NDArray[np.generic]] = {
+        self.layers: dict[str, NDArray[Any]] = {
             name: np.full(self.shape, fill, dtype=dtype) for name, (dtype, fill) in layers.items()
         }
         self.start = (0, 0)  # world lattice index (a0, b0) of the window's min corner
@@ -181,7 +182,26 @@ class RollingGrid:
         flat = (a % self.shape[0]) * self.shape[1] + (b % self.shape[1])
         return flat, inside
 
-    def dense(self, name: str) -> NDArray[np.generic]:
+    def locate(self, xy_world: FloatArray) -> tuple[IntArray, IntArray, NDArray[np.uint8]]:
+        """For world points (N, 2): indices of those inside the window, their flat storage
+        index, and their quadrant around the cell centre, (x ≥ centre) + 2 (y ≥ centre)."""
+        two_inv = 2.0 / self.resolution_m
+        (a0, b0), (nx, ny) = self.start, self.shape
+        # Half-cell lattice indices: cell = u >> 1, side of the centre = u & 1.
+        u = np.floor(xy_world[:, 0] * two_inv).astype(np.int64)
+        v = np.floor(xy_world[:, 1] * two_inv).astype(np.int64)
+        u -= 2 * a0
+        v -= 2 * b0
+        inside = np.flatnonzero((u >= 0) & (u < 2 * nx) & (v >= 0) & (v < 2 * ny))
+        u, v = u[inside], v[inside]
+        quadrant = ((u & 1) + 2 * (v & 1)).astype(np.uint8)
+        a = (u >> 1) + a0 % nx  # in [0, 2 nx): wrap once
+        a -= nx * (a >= nx)
+        b = (v >> 1) + b0 % ny
+        b -= ny * (b >= ny)
+        return inside, a * ny + b, quadrant
+
+    def dense(self, name: str) -> NDArray[Any]:
         """A world-aligned copy (n_x, n_y) of layer ``name`` (index as :attr:`geometry`)."""
         shift = (-(self.start[0] % self.shape[0]), -(self.start[1] % self.shape[1]))
         return np.roll(self.layers[name], shift, axis=(0, 1))

@@ -44,10 +44,11 @@ def oracle_snapshot(
     height = np.asarray(terrain.top_height(geometry.centers_xy()), dtype=np.float64)
     variance = np.full(geometry.shape, float(variance_m2))
     known = np.ones(geometry.shape, dtype=np.bool_)
-    center_dist = np.zeros(geometry.shape)
-    for arr in (height, variance, known, center_dist):
+    drop = np.zeros(geometry.shape)
+    n_below = np.zeros(geometry.shape, dtype=np.int32)
+    for arr in (height, variance, known, drop, n_below):
         arr.setflags(write=False)
-    return ElevationSnapshot(geometry, height, variance, known, center_dist)
+    return ElevationSnapshot(geometry, height, variance, known, known, drop, n_below)
 
 
 def oracle_geometry(elevation_map: ElevationMap, pose: BasePose) -> GridGeometry:

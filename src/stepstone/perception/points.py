@@ -9,7 +9,9 @@ true one (:meth:`BasePose.from_ground_truth`, zero covariance): the map never se
 Height variance of a point ``w = R_wb (R_bc c + p_bc) + p_wb`` (Fankhauser 2014, eq. 2-4):
 
 * sensor: the range noise acts along the viewing ray ``u`` (unit, world), so
-  ``σ²_h,sensor = (e_z · u)² σ²_range``; the caller passes ``σ²_range`` per point
+  ``σ²_h,sensor = (e_z · u)² σ²_range`` (and the horizontal position, reported as
+  ``PointCloud.var_xy_m2``, gets ``(1 - (e_z · u)²) σ²_range``); the caller passes
+  ``σ²_range`` per point
   (for a depth camera with depth noise ``σ_d`` on the optical-axis depth ``d`` of a point
   at distance ``|c|``, ``σ²_range = σ_d² |c|² / d²``);
 * pose: ``J Σ Jᵀ`` with the 6×6 covariance of the right-invariant error
@@ -35,18 +37,27 @@ FloatArray = NDArray[np.float64]
 
 
 def _array(
-    name: str, value: object, shape: tuple[int | None, ...], error: type[StepstoneError]
+    name: str,
+    value: object,
+    shape: tuple[int | None, ...],
+    error: type[StepstoneError],
+    copy: bool = True,
 ) -> FloatArray:
+    """``value`` as a validated float array; with ``copy`` a read-only copy, else the
+    caller's array itself where it already is float64 (per-frame data: no copy)."""
     try:
-        arr = np.array(value, dtype=np.float64)
+        arr = np.array(value, dtype=np.float64) if copy else np.asarray(value, np.float64)
     except (TypeError, ValueError) as exc:
         raise error(f"{name} must be a real array of shape {shape}: {exc}") from None
-    ok = arr.ndim == len(shape) and all(s is None or s == n for s, n in zip(shape, arr.shape))
+    ok = arr.ndim == len(shape) and all(
+        s is None or s == n for s, n in zip(shape, arr.shape, strict=False)
+    )
     if not ok:
         raise error(f"{name} has shape {arr.shape}: shape {shape} is required (None: any)")
     if not np.isfinite(arr).all():
         raise error(f"{name} contains NaN or inf: every entry must be finite")
-    arr.setflags(write=False)
+    if copy:
+        arr.setflags(write=False)
     return arr
 
 
@@ -127,21 +138,37 @@ class CameraExtrinsics:
 @dataclass(frozen=True)
 class PointCloud:
     """Points in the world frame, ``xyz_world`` (N, 3) m, with the variance of each point's
-    height ``var_z_m2`` (N,) m² (> 0). Validated: SensorError on bad shapes or values."""
+    height ``var_z_m2`` (N,) m² (> 0) and, optionally, of its horizontal position
+    ``var_xy_m2`` (N,) m² (≥ 0; ``None``: exact). Validated: SensorError on bad shapes or
+    values. Per-frame data: float64 arrays are referenced, not copied (do not modify)."""
 
     xyz_world: FloatArray
     var_z_m2: FloatArray
+    var_xy_m2: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        xyz = _array("xyz_world", self.xyz_world, (None, 3), SensorError)
-        var = _array("var_z_m2", self.var_z_m2, (xyz.shape[0],), SensorError)
+        xyz = _array("xyz_world", self.xyz_world, (None, 3), SensorError, copy=False)
+        var = _array("var_z_m2", self.var_z_m2, (xyz.shape[0],), SensorError, copy=False)
         if var.size and not (var.min() > 0.0):
             raise SensorError("var_z_m2 must be > 0 for every point (a height variance, m²)")
         object.__setattr__(self, "xyz_world", xyz)
         object.__setattr__(self, "var_z_m2", var)
+        if self.var_xy_m2 is not None:
+            vxy = _array("var_xy_m2", self.var_xy_m2, (xyz.shape[0],), SensorError, copy=False)
+            if vxy.size and vxy.min() < 0.0:
+                raise SensorError("var_xy_m2 must be >= 0 (a horizontal variance, m²)")
+            object.__setattr__(self, "var_xy_m2", vxy)
 
     def __len__(self) -> int:
         return int(self.xyz_world.shape[0])
+
+    @classmethod
+    def _trusted(cls, xyz: FloatArray, var_z: FloatArray, var_xy: FloatArray | None) -> PointCloud:
+        """Build without re-validating arrays this module has just computed."""
+        cloud = object.__new__(cls)
+        for name, value in (("xyz_world", xyz), ("var_z_m2", var_z), ("var_xy_m2", var_xy)):
+            object.__setattr__(cloud, name, value)
+        return cloud
 
 
 def camera_points_to_world(
@@ -162,18 +189,20 @@ def camera_points_to_world(
         robot_centric: propagate only the attitude uncertainty through the lever arm from
             the base (Fankhauser 2014); False: the full absolute pose uncertainty.
     """
-    c = _array("points_cam", points_cam, (None, 3), SensorError)
-    var_r = _array("var_range_m2", var_range_m2, (c.shape[0],), SensorError)
+    c = _array("points_cam", points_cam, (None, 3), SensorError, copy=False)
+    var_r = _array("var_range_m2", var_range_m2, (c.shape[0],), SensorError, copy=False)
     if var_r.size and var_r.min() < 0.0:
         raise SensorError("var_range_m2 must be >= 0 (a variance along the ray, m²)")
     R_wc = pose.R_world_body @ extrinsics.R_body_cam
     p_wc = pose.R_world_body @ extrinsics.p_body_cam + pose.p_world
     ray_world = c @ R_wc.T
     w = ray_world + p_wc
-    dist = np.linalg.norm(c, axis=1)
-    if dist.size and dist.min() <= 0.0:
+    dist2 = np.einsum("ij,ij->i", c, c)
+    if dist2.size and dist2.min() <= 0.0:
         raise SensorError("points_cam contains a point at the camera centre (range 0)")
-    var = (ray_world[:, 2] / dist) ** 2 * var_r
+    uz2 = ray_world[:, 2] ** 2 / dist2
+    var = uz2 * var_r
+    var_xy = (1.0 - uz2) * var_r  # the along-ray noise's horizontal part
     cov = pose.covariance
     if np.any(cov):
         lever = w - pose.p_world if robot_centric else w
@@ -185,4 +214,4 @@ def camera_points_to_world(
         var = var + np.einsum("ni,ij,nj->n", jac, cov, jac)
     # A point straight along a horizontal ray has no height noise from range; keep it
     # strictly positive so the Kalman information 1/σ² stays finite.
-    return PointCloud(w, np.maximum(var, 1e-12))
+    return PointCloud._trusted(w, np.maximum(var, 1e-12), var_xy)

@@ -1,23 +1,30 @@
 """Steppable segmentation of an elevation snapshot (the paper, Sec. III-D).
 
-A cell is *surface* when all of:
+Arrays (n_x, n_y) indexed as the snapshot's :class:`GridGeometry` (world x, y; heights m).
+A cell is a *candidate* when it is known, with variance ≤ ``max_variance_m2``, its height
+within ``[reference - max_step_down_m, reference + max_step_up_m]`` (removes the pits), and
+not the foot of a step (no known 8-neighbour higher by more than ``step_tolerance_m``: the
+edge lies between them and the higher cell keeps it). Two sub-cell tests sharpen edges:
 
-* known, with variance ≤ ``max_variance_m2``;
-* its height within ``[reference - max_step_down_m, reference + max_step_up_m]`` of the
-  caller's reference height (e.g. the ground under the robot), which removes the pits;
-* not the foot of a step: no known 8-neighbour is higher by more than
-  ``step_tolerance_m`` (the edge then lies between them and the higher cell keeps it);
-* a weighted least-squares plane fit ``z = a x + b y + c`` over the
-  ``(2r+1)²`` window of surface candidates around it (normalised convolution: cells that
-  failed the tests above do not take part, so a stone top next to a pit is fitted on the
-  stone alone) has at least ``min_support`` of the window, a normal within
-  ``max_tilt_deg`` of vertical, and an RMS residual ≤ ``max_roughness_m``.
+* a candidate on the boundary of the candidates must have points around its centre
+  (``ElevationSnapshot.covers_center``) — else its level may not be the level *at* its
+  centre (a stone's top seen only up to its far edge, the pit beyond in shadow);
+* an interior candidate where many points fell below its level
+  (``drop_fraction > max_drop_fraction``) holds a *slot* narrower than a cell (two
+  blocks side by side): an edge inside the cell.
 
-Steppable = surface shrunk by the edge margin: a binary erosion with a disc, computed as
-an exact Euclidean distance transform — a cell is kept when the nearest non-surface cell
-(unknown cells and cells off the grid count) is at least ``margin_m + h/2`` away, centre
-to centre, i.e. when the edge, taken half a cell beyond the last surface cell, is at
-least ``margin_m`` away.
+A candidate is *surface* when a weighted least-squares plane over the ``(2r+1)²`` window
+of candidates around it (:func:`~stepstone.perception.planefit.plane_fit`; non-candidates
+do not take part, so a stone top next to a pit is fitted on the stone alone) has support
+≥ ``min_support``, a normal within ``max_tilt_deg`` of vertical and RMS residual
+≤ ``max_roughness_m``. Holes of ≤ ``max_hole_cells`` cells enclosed by surface are filled
+(heights from their neighbours).
+
+Steppable = surface shrunk by the edge margin ``margin_m``: a binary erosion with a disc
+of radius ``margin_m + h/2`` (h = cell side): a cell is kept when every cell whose centre
+is nearer than that is surface (cells off the grid are not), i.e. when the edge, taken
+half a cell beyond the last surface cell, is at least ``margin_m`` away; from a slot cell,
+whose edge is inside it, the margin is measured from its centre.
 """
 
 from __future__ import annotations
@@ -32,9 +39,16 @@ from scipy import ndimage
 from stepstone.errors import ConfigError, check_range
 from stepstone.perception.elevation_map import ElevationSnapshot
 from stepstone.perception.grid import GridGeometry
+from stepstone.perception.planefit import neighbourhood, plane_fit
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+
+def _check_int(name: str, value: object, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{name}={value!r} must be an int in [{low}, {high}]")
+    check_range(name, value, low, high)
 
 
 @dataclass(frozen=True)
@@ -48,14 +62,15 @@ class SegmentationConfig:
             disables that side (e.g. on a long slope). Allowed [0, 5].
         step_tolerance_m: larger height differences to a neighbour are steps.
             Allowed [0.001, 1].
+        boundary_needs_center: apply the covers-the-centre test on the boundary.
+        max_drop_fraction: an interior candidate with a larger fraction of its points
+            below its level (and at least 3 such points) holds a slot; ``None``
+            disables the test. Allowed [0, 1].
         window_radius_cells: half-width r of the plane-fit window. Allowed [1, 10].
-        min_support: fraction of the window that must be surface candidates.
-            Allowed [0, 1].
+        min_support: fraction of the window that must be candidates. Allowed [0, 1].
         max_tilt_deg: largest angle of the fitted normal from vertical. Allowed [0, 90].
         max_roughness_m: largest RMS residual of the plane fit. Allowed [0, 1].
-        max_center_dist_cells: a candidate on the boundary of the candidate region must
-            have been measured within this many cells of its centre (the snapshot's
-            ``center_dist``); ``None`` disables the test. Allowed [0, 1].
+        max_hole_cells: enclosed holes up to this size are filled. Allowed [0, 10000].
     """
 
     margin_m: float = 0.05
@@ -63,108 +78,100 @@ class SegmentationConfig:
     max_step_down_m: float | None = 0.1
     max_step_up_m: float | None = 0.1
     step_tolerance_m: float = 0.03
-    window_radius_cells: int = 2
+    boundary_needs_center: bool = True
+    max_drop_fraction: float | None = 0.2
+    window_radius_cells: int = 1
     min_support: float = 0.3
     max_tilt_deg: float = 20.0
     max_roughness_m: float = 0.01
-    max_center_dist_cells: float | None = 0.25
+    max_hole_cells: int = 4
 
     def __post_init__(self) -> None:
         check_range("margin_m", self.margin_m, 0.0, 0.5)
         check_range("max_variance_m2", self.max_variance_m2, 1e-12, 1.0)
         for name in ("max_step_down_m", "max_step_up_m"):
-            value = getattr(self, name)
-            if value is not None:
-                check_range(name, value, 0.0, 5.0)
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), 0.0, 5.0)
         check_range("step_tolerance_m", self.step_tolerance_m, 0.001, 1.0)
-        r = self.window_radius_cells
-        if isinstance(r, bool) or not isinstance(r, int):
-            raise ConfigError(f"window_radius_cells={r!r} must be an int in [1, 10]")
-        check_range("window_radius_cells", r, 1, 10)
+        if self.max_drop_fraction is not None:
+            check_range("max_drop_fraction", self.max_drop_fraction, 0.0, 1.0)
+        _check_int("window_radius_cells", self.window_radius_cells, 1, 10)
         check_range("min_support", self.min_support, 0.0, 1.0)
         check_range("max_tilt_deg", self.max_tilt_deg, 0.0, 90.0)
         check_range("max_roughness_m", self.max_roughness_m, 0.0, 1.0)
-        if self.max_center_dist_cells is not None:
-            check_range("max_center_dist_cells", self.max_center_dist_cells, 0.0, 1.0)
+        _check_int("max_hole_cells", self.max_hole_cells, 0, 10000)
 
 
 @dataclass(frozen=True)
 class Segmentation:
     """Result of :func:`segment_steppable`, arrays (n_x, n_y) indexed as ``geometry``:
-    ``surface`` (before the margin), ``steppable`` (after), the fitted normal's
-    ``tilt_rad`` and RMS ``roughness_m`` (NaN where no fit), the input ``height`` (m)."""
+    ``surface`` (before the margin), ``steppable`` (after), the fitted plane's ``slope``
+    (|∇z|) and RMS ``roughness_m`` (NaN where no fit), ``height`` (m; the snapshot's,
+    filled holes inpainted), and the ``margin_m`` used."""
 
     geometry: GridGeometry
     surface: BoolArray
     steppable: BoolArray
-    tilt_rad: FloatArray
+    slope: FloatArray
     roughness_m: FloatArray
     height: FloatArray
     margin_m: float
 
+    @property
+    def tilt_rad(self) -> FloatArray:
+        """Angle of the fitted normal from vertical (n_x, n_y), rad (NaN where no fit)."""
+        return np.arctan(self.slope)
 
-def erode_by_margin(surface: BoolArray, resolution_m: float, margin_m: float) -> BoolArray:
-    """Cells of ``surface`` whose nearest non-surface cell centre (or the grid's border) is
-    at least ``margin_m + resolution_m / 2`` away (an erosion with a disc)."""
-    padded = np.pad(surface, 1, constant_values=False)
-    dist = ndimage.distance_transform_edt(padded, sampling=resolution_m)[1:-1, 1:-1]
-    keep: BoolArray = surface & (dist >= margin_m + 0.5 * resolution_m - 1e-9 * resolution_m)
+
+def _disc(radius_cells: float) -> BoolArray:
+    """Cells whose centre is strictly nearer than ``radius_cells`` to the middle one."""
+    r = math.ceil(radius_cells)
+    i = np.arange(-r, r + 1)
+    disc: BoolArray = (i[:, None] ** 2 + i[None, :] ** 2) < radius_cells**2 - 1e-9
+    return disc
+
+
+def erode_by_margin(
+    surface: BoolArray, resolution_m: float, margin_m: float, point_edges: BoolArray | None = None
+) -> BoolArray:
+    """Cells of ``surface`` with no non-surface cell centre nearer than ``margin_m +
+    resolution_m / 2`` (off-grid cells are non-surface) and no ``point_edges`` cell centre
+    nearer than ``margin_m`` (a binary erosion with discs, m)."""
+    keep: BoolArray = surface.copy()
+    if margin_m > 0.0 and keep.any():
+        disc = _disc(margin_m / resolution_m + 0.5)
+        keep = ndimage.binary_erosion(surface, structure=disc, border_value=0)
+    if point_edges is not None and point_edges.any():
+        near = ndimage.binary_dilation(point_edges, structure=_disc(margin_m / resolution_m))
+        keep &= ~near & ~point_edges
     return keep
 
 
-def _plane_fit(
-    height: FloatArray, weight: FloatArray, r: int, h: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Weighted plane fit over (2r+1)² windows: (support fraction, tilt rad, RMS m)."""
-    offsets = np.arange(-r, r + 1, dtype=np.float64) * h
-    ones = np.ones(2 * r + 1)
-
-    def box(f: FloatArray, kx: FloatArray, ky: FloatArray) -> FloatArray:
-        # Correlation: sum over the window of f(c + d) kx(dx) ky(dy).
-        out = ndimage.correlate1d(f, kx, axis=0, mode="constant")
-        return np.asarray(ndimage.correlate1d(out, ky, axis=1, mode="constant"))
-
-    rel = np.where(weight > 0.0, height, 0.0)
-    s = {
-        "w": box(weight, ones, ones),
-        "x": box(weight, offsets, ones),
-        "y": box(weight, ones, offsets),
-        "xx": box(weight, offsets**2, ones),
-        "yy": box(weight, ones, offsets**2),
-        "xy": box(weight, offsets, offsets),
-        "z": box(weight * rel, ones, ones),
-        "xz": box(weight * rel, offsets, ones),
-        "yz": box(weight * rel, ones, offsets),
-        "zz": box(weight * rel**2, ones, ones),
-    }
-    n = float((2 * r + 1) ** 2)
-    a11, a12, a13 = s["xx"], s["xy"], s["x"]
-    a22, a23, a33 = s["yy"], s["y"], s["w"]
-    b1, b2, b3 = s["xz"], s["yz"], s["z"]
-    det = a11 * (a22 * a33 - a23**2) - a12 * (a12 * a33 - a23 * a13) + a13 * (a12 * a23 - a22 * a13)
-    ok = (s["w"] >= 3.0) & (np.abs(det) > 1e-9 * np.abs(a11 * a22 * a33))
-    det = np.where(ok, det, 1.0)
-    # Cramer's rule for [a11 a12 a13; a12 a22 a23; a13 a23 a33] (ga, gb, c) = (b1, b2, b3).
-    ga = (
-        b1 * (a22 * a33 - a23**2) - a12 * (b2 * a33 - a23 * b3) + a13 * (b2 * a23 - a22 * b3)
-    ) / det
-    gb = (
-        a11 * (b2 * a33 - b3 * a23) - b1 * (a12 * a33 - a23 * a13) + a13 * (a12 * b3 - b2 * a13)
-    ) / det
-    c = (
-        a11 * (a22 * b3 - a23 * b2) - a12 * (a12 * b3 - b2 * a13) + b1 * (a12 * a23 - a22 * a13)
-    ) / det
-    sse = (
-        s["zz"]
-        + ga**2 * a11
-        + gb**2 * a22
-        + c**2 * a33
-        + 2.0 * (ga * gb * a12 + ga * c * a13 + gb * c * a23)
-        - 2.0 * (ga * b1 + gb * b2 + c * b3)
-    )
-    rms = np.where(ok, np.sqrt(np.maximum(sse, 0.0) / np.maximum(s["w"], 1.0)), np.nan)
-    tilt = np.where(ok, np.arctan(np.hypot(ga, gb)), np.nan)
-    return s["w"] / n, tilt, rms
+def fill_small_holes(
+    surface: BoolArray, height: FloatArray, max_cells: int
+) -> tuple[BoolArray, FloatArray]:
+    """Fill holes of at most ``max_cells`` cells (4-connected non-surface components that
+    do not reach the grid's border: a cell lost to noise or a missing measurement, not a
+    gap, which reaches the pit) with the mean height of their surface neighbours."""
+    if max_cells <= 0 or surface.all() or not surface.any():
+        return surface, height
+    labels, n = ndimage.label(~surface)
+    small = np.bincount(labels.ravel(), minlength=n + 1) <= max_cells
+    small[0] = False
+    small[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = False
+    fill = small[labels]
+    if not fill.any():
+        return surface, height
+    out = np.where(fill, np.nan, height)
+    for _ in range(max_cells):  # inpaint ring by ring
+        missing = fill & ~np.isfinite(out)
+        if not missing.any():
+            break
+        ok = np.isfinite(out) & (surface | fill)
+        total = ndimage.uniform_filter(np.where(ok, out, 0.0), size=3, mode="constant")
+        count = ndimage.uniform_filter(ok.astype(np.float64), size=3, mode="constant")
+        out = np.where(missing & (count > 1e-9), total / np.maximum(count, 1e-12), out)
+    return surface | fill, out
 
 
 def segment_steppable(
@@ -190,24 +197,22 @@ def segment_steppable(
         cand &= z >= ref - cfg.max_step_down_m
     if cfg.max_step_up_m is not None:
         cand &= z <= ref + cfg.max_step_up_m
-    neighbour_max = ndimage.maximum_filter(z, size=3, mode="constant", cval=-np.inf)
-    cand &= neighbour_max <= z + cfg.step_tolerance_m
-    if cfg.max_center_dist_cells is not None:
-        # A candidate on the boundary of the candidates must have been measured near its
-        # centre: else (e.g. the top of a stone seen only up to its far edge, the pit
-        # beyond in shadow) the cell may hold a level its centre is not on.
-        interior = ndimage.minimum_filter(cand, size=3, mode="constant", cval=False)
-        near = snapshot.center_dist <= cfg.max_center_dist_cells * h
-        cand &= interior | near
-    weight = cand.astype(np.float64)
-    # Fit heights relative to the reference to keep the moments well conditioned.
-    rel = np.where(cand, height - ref, 0.0)
-    support, tilt, rms = _plane_fit(rel, weight, cfg.window_radius_cells, h)
-    surface = (
-        cand
-        & (support >= cfg.min_support)
-        & (np.nan_to_num(tilt, nan=np.inf) <= math.radians(cfg.max_tilt_deg))
-        & (np.nan_to_num(rms, nan=np.inf) <= cfg.max_roughness_m)
-    )
-    steppable = erode_by_margin(surface, h, cfg.margin_m)
-    return Segmentation(snapshot.geometry, surface, steppable, tilt, rms, height, cfg.margin_m)
+    cand &= neighbourhood(z, np.maximum, -np.inf) <= z + cfg.step_tolerance_m
+    interior = neighbourhood(cand, np.logical_and, False)
+    if cfg.boundary_needs_center:
+        cand &= interior | snapshot.covers_center
+    slot = np.zeros_like(cand)
+    if cfg.max_drop_fraction is not None:
+        slot = interior & cand & (snapshot.drop_fraction > cfg.max_drop_fraction)
+        slot &= snapshot.n_below >= 3
+        cand &= ~slot
+    rel = np.where(cand, height - ref, 0.0)  # relative heights keep the moments well scaled
+    support, slope, rms = plane_fit(rel, cand.astype(np.float64), cfg.window_radius_cells, h, cand)
+    with np.errstate(invalid="ignore"):  # NaN (no fit) compares False
+        surface = cand & (support >= cfg.min_support) & (rms <= cfg.max_roughness_m)
+        surface &= slope <= math.tan(math.radians(cfg.max_tilt_deg))
+    surface, height_out = fill_small_holes(surface, height, cfg.max_hole_cells)
+    steppable = erode_by_margin(surface | slot, h, cfg.margin_m, slot)
+    for arr in (surface, steppable, slope, rms, height_out):
+        arr.setflags(write=False)
+    return Segmentation(snapshot.geometry, surface, steppable, slope, rms, height_out, cfg.margin_m)

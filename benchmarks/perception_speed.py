@@ -1,0 +1,169 @@
+"""Perception speed and accuracy: elevation-map update and segmentation per depth frame,
+height RMSE and steppable-mask IoU on each terrain kind during a scripted walk.
+
+The A1 in its nominal standing pose glides along the course at 0.3 m/s (the trunk is
+placed kinematically, no physics), a 424×240 depth frame is ray-cast every 1/30 s from
+the ``depth_camera`` (``tests/perception/raycast.py``; independent of the camera module),
+transformed with the *true* pose and fused into the default map (1.25 cm cells, 2.4 m ×
+2.4 m). Two sensing variants share the rays: ``clean`` (exact depth) and ``noisy``
+(σ(d) = 0.001 + 0.0025 d² m along each ray, 1 % dropouts).
+
+Timings (one thread; BLAS pinned before numpy loads): ``transform`` (camera points →
+world points with variances), ``fuse`` (move the window + Kalman fusion), ``segment``
+(snapshot + segmentation + FootholdMap). Median and 95th percentile over the walk.
+
+Scores every 10th frame over the cells the map knows up to 0.8 m ahead of the base
+(``near``) and over all known cells (``all``), less the 5 cm the margin takes off the
+window's own edge (the map knows nothing beyond it): height RMSE on cells ≥ 1 cell inside a top
+face; IoU of the steppable mask against ``Terrain.is_steppable(xy, 0.05)`` (``box``, the
+literal ground truth), against the union of faces shrunk by 5 cm (``union``: no phantom
+edge where two faces touch) and the one-cell-tolerant union IoU (``tol``). Means over
+the walk.
+
+    python benchmarks/perception_speed.py [--kinds aligned staggered random flat]
+        [--seed 0] [--max-frames 0]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.perception
+
+from tests.perception.metrics import iou, union_steppable  # noqa: E402
+from tests.perception.raycast import cast_depth, set_trunk_pose  # noqa: E402
+from tests.perception.scenes import add_noise  # noqa: E402
+
+from stepstone.perception import (  # noqa: E402
+    BasePose,
+    CameraExtrinsics,
+    ElevationMap,
+    FootholdMap,
+    camera_points_to_world,
+    segment_steppable,
+)
+from stepstone.robot import a1  # noqa: E402
+from stepstone.sim.world import World  # noqa: E402
+from stepstone.terrain import Terrain, TerrainConfig, make_terrain  # noqa: E402
+
+SPEED_M_S, RATE_HZ, AHEAD_M, SCORE_EVERY = 0.3, 30.0, 0.8, 10
+VARIANTS = ("clean", "noisy")
+
+
+def scores(emap: ElevationMap, terrain: Terrain, x_base: float) -> dict[str, float]:
+    """RMSE (mm) and IoUs of one map state (see the module docstring)."""
+    snap = emap.snapshot()
+    g = snap.geometry
+    h = g.resolution_m
+    seg = segment_steppable(snap)
+    centers = g.centers_xy()
+    inner, union, tol_in, tol_out = union_steppable(terrain, g, (h, 0.05, 0.05 + h, 0.05 - h))
+    box = terrain.is_steppable(centers, margin_m=0.05)
+    seen = snap.known.copy()
+    border = round(0.05 / h) + 1  # the margin taken off the window's own edge
+    seen[:border] = seen[-border:] = False
+    seen[:, :border] = seen[:, -border:] = False
+    out: dict[str, float] = {}
+    for name, region in (
+        ("near", seen & (centers[..., 0] <= x_base + AHEAD_M)),
+        ("all", seen),
+    ):
+        tops = inner & region
+        err = snap.height[tops] - terrain.top_height(centers[tops])
+        out[f"rmse_{name}"] = 1e3 * float(np.sqrt(np.mean(err**2))) if err.size else np.nan
+        out[f"box_{name}"] = iou(seg.steppable, box, region)
+        out[f"union_{name}"] = iou(seg.steppable, union, region)
+        out[f"tol_{name}"] = iou(seg.steppable, union, region & ~(tol_out & ~tol_in))
+    return out
+
+
+def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], dict]:
+    terrain = make_terrain(TerrainConfig(kind=kind, seed=seed))
+    world = World(terrain)
+    ext = CameraExtrinsics.from_mujoco(world.model)
+    rng = np.random.default_rng(seed)
+    maps = {v: ElevationMap() for v in VARIANTS}
+    times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": [], "points": []}
+    acc: dict[str, dict[str, list[float]]] = {v: {} for v in VARIANTS}
+    n_frames = int(terrain.goal_x / (SPEED_M_S / RATE_HZ)) + 1
+    if max_frames > 0:
+        n_frames = min(n_frames, max_frames)
+    for k in range(n_frames):
+        x = k * SPEED_M_S / RATE_HZ
+        set_trunk_pose(world, (x, 0.0, a1.NOMINAL_STANDING_HEIGHT_M))
+        pose = BasePose.from_ground_truth(world.ground_truth().base)
+        depth = cast_depth(world)
+        noisy = add_noise(depth.points_cam, rng, 0.01)
+        for v in VARIANTS:
+            pts, var = (depth.points_cam, depth.var_range_m2) if v == "clean" else noisy
+            t0 = time.perf_counter()
+            cloud = camera_points_to_world(pts, var, ext, pose)
+            t1 = time.perf_counter()
+            maps[v].update(cloud, pose)
+            t2 = time.perf_counter()
+            if v == "noisy":
+                times["transform"].append(t1 - t0)
+                times["fuse"].append(t2 - t1)
+                times["points"].append(float(len(cloud)))
+                t3 = time.perf_counter()
+                FootholdMap.from_segmentation(segment_steppable(maps[v].snapshot()))
+                times["segment"].append(time.perf_counter() - t3)
+            if k % SCORE_EVERY == SCORE_EVERY - 1:
+                for name, value in scores(maps[v], terrain, x).items():
+                    acc[v].setdefault(name, []).append(value)
+    return times, acc
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--kinds", nargs="+", default=["aligned", "staggered", "random", "flat"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-frames", type=int, default=0, help="0: the whole course")
+    args = parser.parse_args()
+    print(f"perception: {platform.processor() or platform.machine()}, numpy {np.__version__}")
+    print(
+        "default map 1.25 cm cells, 2.4 m x 2.4 m (192 x 192); 424 x 240 depth, 30 Hz, "
+        "0.3 m/s, true pose"
+    )
+    all_times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": []}
+    rows = []
+    for kind in args.kinds:
+        times, acc = run(kind, args.seed, args.max_frames)
+        for key in all_times:
+            all_times[key] += times[key]
+        rows.append((kind, len(times["fuse"]), np.median(times["points"]), acc))
+    print("\ntime per frame (ms)      median    p95    min")
+    for key, values in all_times.items():
+        ms = 1e3 * np.asarray(values)
+        print(f"  {key:<22}{np.median(ms):8.2f}{np.percentile(ms, 95):7.2f}{ms.min():7.2f}")
+    total = 1e3 * (np.asarray(all_times["transform"]) + np.asarray(all_times["fuse"]))
+    print(
+        f"  {'update (transform+fuse)':<22}{np.median(total):8.2f}"
+        f"{np.percentile(total, 95):7.2f}{total.min():7.2f}"
+    )
+    print("\naccuracy (mean over the walk; RMSE mm; IoU box / union / tolerant)")
+    for kind, n, pts, acc in rows:
+        print(f"  {kind} ({n} frames, ~{pts:.0f} points/frame)")
+        for v in VARIANTS:
+            m = {k: float(np.nanmean(vals)) for k, vals in acc[v].items()}
+            for region in ("near", "all"):
+                print(
+                    f"    {v:<6} {region:<5} RMSE {m[f'rmse_{region}']:6.2f}   IoU "
+                    f"{m[f'box_{region}']:.3f} / {m[f'union_{region}']:.3f} / "
+                    f"{m[f'tol_{region}']:.3f}"
+                )
+
+
+if __name__ == "__main__":
+    main()

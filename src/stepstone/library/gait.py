@@ -1,0 +1,240 @@
+"""Gait parameters γ(l0, l1): the MPC's reference trajectories of one two-step-periodic gait.
+
+Extracted from a solved NLP (:mod:`stepstone.library.trot_nlp`) and stored compactly: for
+each of the 8 phases (QS0 DS0 … DS3, durations ``durations_s``) one Bézier curve of degree
+``degree`` (default 5) per channel, over the phase's normalised time s ∈ [0, 1].  Channels
+(12): base position p_world (m; the trunk-frame origin, z = body height above the flat
+ground z = 0), linear velocity v_world (m/s), ZYX Euler angles Θ = (roll, pitch, yaw)
+(rad; R_world_body = Rz Ry Rx) and angular velocity ω_body (rad/s, trunk axes).
+
+Fit: per phase and channel, least squares to the collocation-node values with the two end
+coefficients pinned to the phase's boundary values, so every channel is continuous across
+phase boundaries.  The boundary value of v and ω at a touchdown (DS → QS) is the
+*post-impact* one: the rigid impact makes the true base velocity jump there, and the
+reference deliberately does not; the fit error at the DS's last node is that jump (a few
+mm/s in the solved gaits).  A phase with fewer nodes than degree + 1 gets the highest
+degree its nodes determine, elevated exactly to ``degree``.
+
+Footholds (5, 4, 3): contact point on the ground (z = 0) of each foot (FR, FL, RR, RL)
+after k = 0..4 steps, x and y relative to the base position at the cycle start (k = 4 is
+k = 0 shifted by the cycle displacement Δ).  Step lengths: :mod:`step_lengths`.
+``ds_stance`` records which diagonal pair stands in each DS phase (the library's gaits
+have FR + RL in DS0; :func:`mirror_gait` swaps it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from math import comb
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepstone.errors import ConfigError
+from stepstone.library.hybrid import PHASES
+from stepstone.library.symmetry import MIRROR_LEG, S_MIRROR
+from stepstone.library.trot_guess import foothold_offsets
+from stepstone.library.trot_layout import PhaseTrajectory
+from stepstone.robot import a1
+
+FloatArray = NDArray[np.float64]
+N_CHANNELS = 12
+CHANNELS: tuple[str, ...] = tuple(
+    f"{g}_{a}" for g in ("p", "v", "theta", "omega") for a in ("x", "y", "z")
+)
+# Mirror y → −y on the channels: p_y, v_y, roll, yaw, ω_x, ω_z flip sign.
+_MIRROR_SIGN = np.array([1, -1, 1, 1, -1, 1, -1, 1, -1, -1, 1, -1], dtype=np.float64)
+
+
+class GaitReference(NamedTuple):
+    """Reference state at one instant (frames and units: module docstring)."""
+
+    p_world: FloatArray
+    v_world: FloatArray
+    theta: FloatArray
+    R_world_body: FloatArray
+    omega_body: FloatArray
+    height_m: float
+    phase_index: int
+    phase_fraction: float
+
+
+def bernstein(degree: int, s: FloatArray) -> FloatArray:
+    """(len(s), degree + 1) Bernstein basis at s ∈ [0, 1]."""
+    s = np.atleast_1d(np.asarray(s, dtype=np.float64))[:, None]
+    k = np.arange(degree + 1)[None, :]
+    binom = np.array([comb(degree, int(i)) for i in range(degree + 1)])[None, :]
+    return binom * s**k * (1.0 - s) ** (degree - k)
+
+
+def elevate(coeffs: FloatArray, degree: int) -> FloatArray:
+    """Exact degree elevation of Bézier coefficients (d + 1, m) to ``degree``."""
+    c = np.asarray(coeffs, dtype=np.float64)
+    while c.shape[0] - 1 < degree:
+        d = c.shape[0] - 1
+        i = np.arange(1, d + 1)[:, None] / (d + 1)
+        c = np.vstack([c[:1], i * c[:-1] + (1 - i) * c[1:], c[-1:]])
+    return c
+
+
+def fit_bezier(values: FloatArray, start: FloatArray, end: FloatArray, degree: int) -> FloatArray:
+    """Least-squares Bézier (degree + 1, m) through equispaced samples ``values`` (N, m),
+    with the end coefficients pinned to ``start`` and ``end``."""
+    y = np.asarray(values, dtype=np.float64)
+    d = min(degree, y.shape[0] - 1)
+    B = bernstein(d, np.linspace(0.0, 1.0, y.shape[0]))
+    c = np.zeros((d + 1, y.shape[1]))
+    c[0], c[-1] = start, end
+    if d > 1:
+        rhs = y - B[:, :1] * c[0] - B[:, -1:] * c[-1]
+        c[1:-1] = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)[0]
+    return elevate(c, degree)
+
+
+def node_channels(ph: PhaseTrajectory) -> FloatArray:
+    """(N, 12) channel values (p, v, Θ, ω_body) at a phase's nodes."""
+    th, dth = ph.q[:, 3:6], ph.dq[:, 3:6]
+    cr, sr, cp, sp = np.cos(th[:, 0]), np.sin(th[:, 0]), np.cos(th[:, 1]), np.sin(th[:, 1])
+    omega = np.stack(
+        [
+            dth[:, 0] - sp * dth[:, 2],
+            cr * dth[:, 1] + sr * cp * dth[:, 2],
+            -sr * dth[:, 1] + cr * cp * dth[:, 2],
+        ],
+        axis=1,
+    )
+    return np.hstack([ph.q[:, 0:3], ph.dq[:, 0:3], th, omega])
+
+
+def euler_to_matrix(theta: FloatArray) -> FloatArray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for theta = (roll, pitch, yaw), rad."""
+    cr, sr = np.cos(theta[0]), np.sin(theta[0])
+    cp, sp = np.cos(theta[1]), np.sin(theta[1])
+    cy, sy = np.cos(theta[2]), np.sin(theta[2])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """γ(l0, l1), stored as Bézier coefficients (module docstring).
+
+    steps (4, 2) m; durations_s (8,); coeffs (8, degree + 1, 12); footholds_m (5, 4, 3);
+    ds_stance: the stance pair of DS0..DS3; objective: Σ∫‖τ‖² dt of the solution, N² m² s.
+    """
+
+    steps: FloatArray
+    durations_s: FloatArray
+    coeffs: FloatArray
+    footholds_m: FloatArray
+    ds_stance: tuple[tuple[int, int], ...]
+    objective: float
+
+    @property
+    def l0(self) -> FloatArray:
+        """Step lengths (left, right) of the first step, m."""
+        return self.steps[0]
+
+    @property
+    def l1(self) -> FloatArray:
+        """Step lengths (left, right) of the second step, m."""
+        return self.steps[1]
+
+    @property
+    def degree(self) -> int:
+        """Bézier degree."""
+        return int(self.coeffs.shape[1] - 1)
+
+    @property
+    def period_s(self) -> float:
+        """Cycle duration, s."""
+        return float(np.sum(self.durations_s))
+
+    @property
+    def delta_m(self) -> float:
+        """Distance travelled per cycle, m."""
+        return float(self.footholds_m[4, 0, 0] - self.footholds_m[0, 0, 0])
+
+    def locate(self, phase: float) -> tuple[int, float]:
+        """(phase index, fraction within it) of a cycle phase in [0, 1)."""
+        u = float(phase)
+        if not np.isfinite(u) or not 0.0 <= u < 1.0:
+            raise ConfigError(f"phase={phase!r}: need a cycle phase in [0, 1)")
+        t = u * self.period_s
+        ends = np.cumsum(self.durations_s)
+        i = min(int(np.searchsorted(ends, t, side="right")), 7)
+        start = ends[i] - self.durations_s[i]
+        return i, float(np.clip((t - start) / self.durations_s[i], 0.0, 1.0))
+
+    def evaluate(self, phase: float) -> GaitReference:
+        """Reference state at cycle phase ∈ [0, 1) (t = phase · period)."""
+        i, s = self.locate(phase)
+        return self.evaluate_in_phase(i, s)
+
+    def evaluate_in_phase(self, index: int, s: float) -> GaitReference:
+        """Reference state at fraction ``s`` ∈ [0, 1] of phase ``index`` (0..7)."""
+        c = bernstein(self.degree, np.array([s]))[0] @ self.coeffs[index]
+        theta = c[6:9]
+        return GaitReference(
+            c[0:3], c[3:6], theta, euler_to_matrix(theta), c[9:12], float(c[2]), index, float(s)
+        )
+
+
+def gait_from_trajectory(
+    phases: tuple[PhaseTrajectory, ...],
+    f0x: FloatArray,
+    steps: FloatArray,
+    objective: float,
+    foot_y_m: float,
+    degree: int = 5,
+) -> GaitParameters:
+    """Fit :class:`GaitParameters` to a solution's phases (see :meth:`TrotNlp.trajectory`)."""
+    if degree < 1 or len(phases) != len(PHASES):
+        raise ConfigError(f"degree={degree} must be ≥ 1 and the trajectory have 8 phases")
+    vals = [node_channels(ph) for ph in phases]
+    coeffs = np.empty((8, degree + 1, N_CHANNELS))
+    for i in range(8):
+        nxt = vals[(i + 1) % 8][0]  # the next phase's first node (QS0 for DS3: periodic)
+        start = vals[i][0]
+        end = vals[i][-1].copy()
+        end[3:6], end[9:12] = nxt[3:6], nxt[9:12]  # post-impact velocities at touchdown
+        coeffs[i] = fit_bezier(vals[i], start, end, degree)
+    base0 = phases[0].q[0, 0:3]
+    cum = foothold_offsets(steps)
+    feet = np.zeros((5, 4, 3))
+    for k in range(5):
+        feet[k, :, 0] = f0x + cum[:, k] - base0[0]
+        feet[k, :, 1] = a1.LEG_SIDE_SIGN * foot_y_m - base0[1]
+    stance = tuple(PHASES[2 * j + 1].contacts for j in range(4))
+    return GaitParameters(
+        steps=np.asarray(steps, dtype=np.float64).copy(),
+        durations_s=np.array([ph.duration_s for ph in phases]),
+        coeffs=coeffs,
+        footholds_m=feet,
+        ds_stance=tuple((int(c[0]), int(c[1])) for c in stance),
+        objective=float(objective),
+    )
+
+
+def mirror_gait(gait: GaitParameters) -> GaitParameters:
+    """The left–right mirror (y → −y, FR ↔ FL, RR ↔ RL) of a gait.
+
+    Its DS phases stand on the mirrored pairs (FL + RR in DS0 for a library gait), and its
+    step lengths are :func:`stepstone.library.step_lengths.mirror_step_lengths` of the
+    original's: (left, right) swapped in every step.
+    """
+    feet = gait.footholds_m[:, list(MIRROR_LEG), :] * S_MIRROR
+    stance = tuple(tuple(sorted(MIRROR_LEG[leg] for leg in pair)) for pair in gait.ds_stance)
+    return replace(
+        gait,
+        steps=gait.steps[:, ::-1].copy(),
+        coeffs=gait.coeffs * _MIRROR_SIGN,
+        footholds_m=feet,
+        ds_stance=tuple((int(a), int(b)) for a, b in stance),
+    )

@@ -1,0 +1,50 @@
+"""The depth camera and the elevation map agree on frames: real images land on the stones."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stepstone.perception.pipeline import PerceptionPipeline, optical_to_mujoco_camera
+from stepstone.perception.points import BasePose
+from stepstone.sim.depth_camera import DepthCamera, DepthCameraConfig
+from stepstone.sim.depth_noise import DepthNoiseConfig
+from stepstone.sim.world import World
+from stepstone.terrain import TerrainConfig, make_terrain
+
+
+def test_optical_to_mujoco_flips_y_and_z() -> None:
+    np.testing.assert_array_equal(
+        optical_to_mujoco_camera(np.array([[1.0, 2.0, 3.0]])), [[1.0, -2.0, -3.0]]
+    )
+
+
+def test_a_rendered_frame_lands_on_the_true_stone_tops() -> None:
+    terrain = make_terrain(TerrainConfig(kind="aligned", seed=2))
+    world = World(terrain)
+    config = DepthCameraConfig(
+        backend="raycast", width=212, height=120, noise=DepthNoiseConfig().noise_free()
+    )
+    camera = DepthCamera(world, config)
+    pipeline = PerceptionPipeline(world.model, camera.noise_model)
+    pose = BasePose.from_ground_truth(world.ground_truth().base)
+    stats = pipeline.integrate(camera.capture(), pose)
+    assert stats is not None
+    snap = pipeline.map.snapshot()
+    known = snap.known
+    assert known.sum() > 500
+    xy = snap.geometry.centers_xy()[known]
+    truth = terrain.top_height(xy)
+    on_top = terrain.is_steppable(xy, margin_m=0.03)
+    assert on_top.sum() > 200
+    # Away from the edges the fused heights are the stone tops (z = 0) to the mm.
+    np.testing.assert_allclose(snap.height[known][on_top], truth[on_top], atol=2e-3)
+    # Footholds: cells well inside a stone (beyond the 5 cm margin) in the dense near
+    # field are steppable; nothing in a gap is.
+    footholds = pipeline.footholds(ground_height_m=0.0)
+    near = xy[:, 0] - world.data.qpos[0] < 0.95  # dense: pixels smaller than cells
+    # (the mask is eroded by margin + half a cell: test just inside that)
+    inside = terrain.is_steppable(xy, margin_m=0.065) & near & (xy[:, 0] > 0.36)
+    in_gap = ~terrain.is_steppable(xy) & near
+    assert inside.sum() > 20 and in_gap.sum() > 50
+    assert footholds.is_steppable(xy[inside]).mean() > 0.9
+    assert not footholds.is_steppable(xy[in_gap]).any()
