@@ -96,6 +96,35 @@ def terrain_picture(
 
 
 @app.command()
+def perceive(
+    terrain: Kind = "staggered",
+    seed: Seed = 0,
+    duration: Annotated[float, typer.Option(help="seconds of standing and looking")] = 1.0,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/perceive"),
+    pose_oracle: Annotated[
+        bool, typer.Option(help="map with the true pose, not the InEKF's")
+    ] = False,
+) -> None:
+    """Stand on the start platform, map the stones ahead: depth.png, map.png, perception.json."""
+    from stepstone.experiments.perception_run import PerceptionRunSpec, run_perception
+    from stepstone.terrain import TerrainConfig
+
+    try:
+        spec = PerceptionRunSpec(
+            TerrainConfig(kind=terrain, seed=seed), duration_s=duration, pose_oracle=pose_oracle
+        )
+        figures = run_perception(spec, out)
+    except StepstoneError as exc:
+        _fail(exc)
+        return
+    typer.echo(
+        f"{int(figures['frames'])} depth frames, {int(figures['known_cells'])} mapped cells, "
+        f"steppable-mask IoU vs ground truth {figures['mask_iou_vs_truth']:.3f}"
+    )
+    typer.echo(f"wrote {out}/: depth.png, map.png, perception.json")
+
+
+@app.command()
 def view(
     terrain: Kind = "random",
     seed: Seed = 0,

@@ -102,3 +102,15 @@ def test_view_without_a_display_says_so(monkeypatch: pytest.MonkeyPatch) -> None
     result = runner.invoke(app, ["view"])
     assert result.exit_code == 1
     assert "no display" in result.output
+
+
+def test_perceive_writes_the_map_and_depth_pictures(tmp_path: Path) -> None:
+    out = tmp_path / "perceive"
+    result = runner.invoke(
+        app, ["perceive", "--terrain", "aligned", "--duration", "0.2", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    for name in ("depth.png", "map.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    figures = json.loads((out / "perception.json").read_text())
+    assert figures["frames"] >= 6 and figures["known_cells"] > 1000
