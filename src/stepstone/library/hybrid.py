@@ -19,6 +19,9 @@ with all four feet in the post-impact contact set (the landing pair added)::
     [D  −J_cᵀ] [q̇⁺]   [D q̇⁻]
     [J_c  0  ] [Λ ] = [ 0  ],      q⁺ = q⁻,   so  D (q̇⁺ − q̇⁻) = J_cᵀ Λ  and  J_c q̇⁺ = 0.
 
+The map itself has no unilateral condition; the trajectory optimisation requires Λ_z ≥ 0
+and friction of the landing pair's impulses only (see :mod:`stepstone.library.trot_nlp`).
+
 Lift-off QS → DS: identity reset (q⁺, q̇⁺) = (q⁻, q̇⁻).  The switching surface is λ_z = 0
 of the lifting pair.  The trajectory optimisation (:mod:`stepstone.library.trot_nlp`)
 places this switch at the end of each QS phase, whose duration is a free variable, and

@@ -4,7 +4,8 @@ Units SI.  Base: x free except the gauge x(QS0 start) = 0; |y| ≤ base_lateral_
 base_height_m; |roll|, |pitch|, |yaw| ≤ base_angle_rad.  Joints in the A1's ranges, joint
 rates within joint_speed_radps, base rates within 3 m/s and 8 rad/s.  Torques within the
 motor limit.  Contact forces λ_z ≥ 0 (upper bound 20 m g per foot); the lifting pair's force
-is fixed at zero on the last QS node (the lift-off switch).  Impulses Λ_z ≥ 0.  Durations in
+is fixed at zero on the last QS node (the lift-off switch).  The landing pair's impulses
+Λ_z ≥ 0 (the standing pair's are free, see :mod:`trot_nlp`).  Durations in
 their configured ranges.  q̈, γ, η and the foothold x are free.
 """
 

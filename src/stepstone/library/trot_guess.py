@@ -91,8 +91,8 @@ def initial_guess(
             for k in range(pl.n_nodes):
                 rel = np.array([fx[k] - q[0, k], y_feet[f], fz[k] - z0]) - hip
                 q[6 + 3 * f : 9 + 3 * f, k] = leg_ik(rel, f)
-        dq = np.gradient(q, grid, axis=1)
-        ddq = np.gradient(dq, grid, axis=1)
+        dq = np.asarray(np.gradient(q, grid, axis=1))
+        ddq = np.asarray(np.gradient(dq, grid, axis=1))
         x[pl.q], x[pl.dq], x[pl.ddq] = q, dq, ddq
         rows = [3 * leg + j for leg in pl.contacts for j in range(3)]
         for k in range(pl.n_nodes):

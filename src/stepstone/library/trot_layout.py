@@ -25,7 +25,9 @@ and one global block ``f0x`` (4,): world x of each foot's foothold at the start 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -130,10 +132,10 @@ class TrotLayout:
             N = config.n_nodes_qs if ph.kind == "QS" else config.n_nodes_ds
             nc = 3 * len(ph.contacts)
             T = int(take(1, 1)[0, 0])
-            blocks = [take(r, N) for r in (18, 18, 18, 12, nc)]
+            q, dq, ddq, tau, lam = (take(r, N) for r in (18, 18, 18, 12, nc))
             gam, eta = take(nc, N - 1), take(nc, N - 1)
             imp = take(12, 1) if ph.kind == "QS" else None
-            phases.append(PhaseLayout(N, ph.contacts, T, *blocks, gam, eta, imp))
+            phases.append(PhaseLayout(N, ph.contacts, T, q, dq, ddq, tau, lam, gam, eta, imp))
         self.phases: tuple[PhaseLayout, ...] = tuple(phases)
         self.f0x: IntArray = take(4, 1)[:, 0]
         self.n = n
@@ -198,3 +200,42 @@ def unpack(layout: TrotLayout, x: FloatArray) -> tuple[tuple[PhaseTrajectory, ..
         )
         t0 += T
     return tuple(out), xa[layout.f0x].copy()
+
+
+class Constraints:
+    """Collects the NLP's constraint blocks g (CasADi expressions) with their bounds;
+    ``names`` holds (``"phase:kind"``, first row, end row) per block."""
+
+    def __init__(self) -> None:
+        self.exprs: list[Any] = []
+        self.lb: list[FloatArray] = []
+        self.ub: list[FloatArray] = []
+        self.names: list[tuple[str, int, int]] = []
+        self.n = 0
+
+    def add(self, name: str, expr: Any, lb: float = 0.0, ub: float = 0.0) -> None:
+        """Append lb ≤ vec(expr) ≤ ub under ``name``."""
+        m = int(expr.numel())
+        self.exprs.append(ca.vec(expr))
+        self.lb.append(np.full(m, lb))
+        self.ub.append(np.full(m, ub))
+        self.names.append((name, self.n, self.n + m))
+        self.n += m
+
+
+def full_legs(v: Any, contacts: tuple[int, ...]) -> Any:
+    """Per-foot rows (3 per contact leg) → 12 rows with zeros for the other legs."""
+    parts = []
+    for leg in range(4):
+        if leg in contacts:
+            i = contacts.index(leg)
+            parts.append(v[3 * i : 3 * i + 3, :])
+        else:
+            parts.append(type(v).zeros(3, v.shape[1]))
+    return ca.vertcat(*parts)
+
+
+def friction_rows(f: Any, mu_eff: float) -> Any:
+    """Pyramid rows (≤ 0) for a matrix f whose rows are stacked (x, y, z) 3-vectors."""
+    fx, fy, fz = f[0::3, :], f[1::3, :], f[2::3, :]
+    return ca.vertcat(fx - mu_eff * fz, -fx - mu_eff * fz, fy - mu_eff * fz, -fy - mu_eff * fz)

@@ -31,18 +31,26 @@ Kuindersma & Tedrake (ICRA 2016)::
 **Constraints**: |τ| ≤ 33.5 N m; joint ranges; |q̇_joint| ≤ 21 rad/s; λ_z ≥ 0 and the
 friction pyramid |λ_x|, |λ_y| ≤ μ/√2 λ_z (inscribed in the cone μ = 0.6); swing feet z ≥ r
 at interior DS nodes and ≥ r + clearance (4 s (1 − s))² (s = normalised DS time), touchdown
-at the last DS node on the new foothold with ṗ_z ∈ [−0.3, −0.05] m/s; impact at each
-DS → QS switch (:mod:`stepstone.library.hybrid`: D (q̇⁺ − q̇⁻) = J_cᵀ Λ, J_c q̇⁺ = 0 for all
-four feet, Λ_z ≥ 0 and Λ in the pyramid); lift-off at the end of each QS phase with the
-lifting pair's force zero (the QS → DS switch happens at a free time, the QS duration);
-identity reset QS → DS; two-step periodicity q(QS0 start) = q⁺(after DS3) − Δ e_x,
-q̇(QS0 start) = q̇⁺ (yaw and lateral position periodic); gauge base x(QS0 start) = 0.
+at the last DS node on the new foothold with ṗ_z ∈ [−0.3, −0.05] m/s; impact at each DS → QS
+switch (:mod:`stepstone.library.hybrid`: D (q̇⁺ − q̇⁻) = J_cᵀ Λ, J_c q̇⁺ = 0 for all four
+feet; Λ_z ≥ 0 and Λ in the pyramid for the landing pair, see below); lift-off at the end of
+each QS phase with the lifting pair's force zero (the QS → DS switch happens at a free time,
+the end of the variable-length QS phase); identity reset QS → DS; two-step periodicity q(QS0
+start) = q⁺(after DS3) − Δ e_x, q̇(QS0 start) = q̇⁺ (yaw and lateral position periodic);
+gauge base x(QS0 start) = 0; box bounds of :mod:`trot_bounds` (base height 0.22–0.30 m,
+|roll|, |pitch|, |yaw| ≤ 0.4).
+
+The impact's unilateral and friction conditions (Λ_z ≥ 0, Λ in the pyramid) are imposed
+on the *landing* pair only.  The already-standing pair's impulses are left free: in the
+rigid four-contact impact the landing impulse lifts the body, so the standing feet need a
+small downward (pulling) impulse to stay put; with Λ_z ≥ 0 imposed there too, IPOPT
+drove those impulses to the bound and found no feasible touchdown with ṗ_z < 0.  In the
+solved gaits the standing feet's impulses are 5–20 % of the landing pair's.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -50,91 +58,25 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.library.gait import GaitParameters, gait_from_trajectory
 from stepstone.library.hybrid import PHASES, a1_hybrid_model
 from stepstone.library.step_lengths import SWING_LEGS, check_steps, complete_steps
 from stepstone.library.trot_bounds import variable_bounds
 from stepstone.library.trot_guess import initial_guess
-from stepstone.library.trot_layout import PhaseTrajectory, TrotLayout, TrotNlpConfig, unpack
+from stepstone.library.trot_layout import (
+    Constraints,
+    PhaseTrajectory,
+    TrotLayout,
+    TrotNlpConfig,
+    friction_rows,
+    full_legs,
+    unpack,
+)
+from stepstone.library.trot_solver import GaitSolution, build_derivatives, make_solver
 from stepstone.robot import a1
 
 FloatArray = NDArray[np.float64]
-MX = Any
-DEFAULT_IPOPT: dict[str, float | int | str] = {
-    "print_level": 0,
-    "max_iter": 1000,
-    "tol": 1e-6,
-    "constr_viol_tol": 1e-8,
-    "linear_solver": "mumps",
-    "mu_strategy": "adaptive",
-}
-WARM_IPOPT: dict[str, float | int | str] = {
-    "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-6,
-    "warm_start_bound_frac": 1e-6,
-    "warm_start_slack_bound_push": 1e-6,
-    "warm_start_slack_bound_frac": 1e-6,
-    "warm_start_mult_bound_push": 1e-6,
-    "mu_init": 1e-5,
-}
-
-
-@dataclass(frozen=True)
-class GaitSolution:
-    """One IPOPT solve: ``steps`` (4, 2) m, primal ``x``, multipliers ``lam_x``/``lam_g``,
-    IPOPT ``status`` string and ``iterations``, ``wall_time_s``, ``objective`` (N² m² s)
-    and ``max_violation`` (largest violation of any constraint or bound, SI units)."""
-
-    steps: FloatArray
-    x: FloatArray
-    lam_x: FloatArray
-    lam_g: FloatArray
-    status: str
-    iterations: int
-    wall_time_s: float
-    objective: float
-    max_violation: float
-
-    @property
-    def success(self) -> bool:
-        """IPOPT reported Solve_Succeeded."""
-        return self.status == "Solve_Succeeded"
-
-
-class _Constraints:
-    """Collects named constraint blocks g with bounds."""
-
-    def __init__(self) -> None:
-        self.exprs: list[MX] = []
-        self.lb: list[FloatArray] = []
-        self.ub: list[FloatArray] = []
-        self.names: list[tuple[str, int, int]] = []
-        self.n = 0
-
-    def add(self, name: str, expr: MX, lb: float = 0.0, ub: float = 0.0) -> None:
-        m = int(expr.numel())
-        self.exprs.append(ca.vec(expr))
-        self.lb.append(np.full(m, lb))
-        self.ub.append(np.full(m, ub))
-        self.names.append((name, self.n, self.n + m))
-        self.n += m
-
-
-def _full(v: MX, contacts: tuple[int, ...]) -> MX:
-    """Per-foot rows (3 per contact leg) → 12 rows with zeros for the other legs."""
-    parts = []
-    for leg in range(4):
-        if leg in contacts:
-            i = contacts.index(leg)
-            parts.append(v[3 * i : 3 * i + 3, :])
-        else:
-            parts.append(type(v).zeros(3, v.shape[1]))
-    return ca.vertcat(*parts)
-
-
-def _friction(f: MX, mu_eff: float) -> MX:
-    """Pyramid rows (≤ 0) for a matrix f whose rows are stacked (x, y, z) 3-vectors."""
-    fx, fy, fz = f[0::3, :], f[1::3, :], f[2::3, :]
-    return ca.vertcat(fx - mu_eff * fz, -fx - mu_eff * fz, fy - mu_eff * fz, -fy - mu_eff * fz)
+SXExpr = Any  # CasADi SX expression (casadi is untyped)
 
 
 class TrotNlp:
@@ -152,6 +94,7 @@ class TrotNlp:
         self._lbg, self._ubg = np.concatenate(con.lb), np.concatenate(con.ub)
         self._nlp = {"x": x, "p": p, "f": f, "g": ca.vertcat(*con.exprs)}
         self._g_fun = ca.Function("g", [x, p], [self._nlp["g"]])
+        self._f_fun = ca.Function("f", [x, p], [self._nlp["f"]])
         self._lbx, self._ubx = variable_bounds(self.layout)
         self._solvers: dict[bool, Any] = {}
         self._derivs: dict[str, Any] | None = None
@@ -167,18 +110,18 @@ class TrotNlp:
         """Length of g."""
         return len(self._lbg)
 
-    def _build(self, x: MX, p: MX) -> tuple[MX, _Constraints]:
+    def _build(self, x: SXExpr, p: SXExpr) -> tuple[SXExpr, Constraints]:
         cfg, L, model = self.config, self.layout, self.model
-        con, obj = _Constraints(), type(x)(0)
+        con, obj = Constraints(), type(x)(0)
         r, mu_eff = a1.FOOT_RADIUS_M, cfg.mu / np.sqrt(2.0)
         y_feet = a1.LEG_SIDE_SIGN * cfg.foot_y_m
 
-        def blk(idx: Any) -> MX:
+        def blk(idx: Any) -> SXExpr:
             rows, cols = idx.shape
             a = int(idx[0, 0])
             return ca.reshape(x[a : a + rows * cols], rows, cols)
 
-        def foothold(leg: int, k_done: int) -> MX:
+        def foothold(leg: int, k_done: int) -> SXExpr:
             dx = type(x)(0)
             for j in range(k_done):
                 for side, sw in enumerate(SWING_LEGS[j % 2]):
@@ -186,7 +129,8 @@ class TrotNlp:
                         dx = dx + p[2 * j + side]
             return ca.vertcat(x[int(L.f0x[leg])] + dx, y_feet[leg], r)
 
-        delta = ca.sum1(p) / 4.0  # Δ = mean per-foot displacement per cycle
+        delta: SXExpr = ca.sum1(p)
+        delta = delta / 4.0  # Δ = mean per-foot displacement per cycle
         nodes = []
         for i, (ph, pl) in enumerate(zip(PHASES, L.phases, strict=True)):
             N, C = pl.n_nodes, pl.contacts
@@ -195,7 +139,7 @@ class TrotNlp:
             LAM, GAM, ETA = blk(pl.lam), blk(pl.gam), blk(pl.eta)
             nodes.append((Q, DQ))
             rows = [3 * leg + j for leg in C for j in range(3)]
-            res, pf, vf, af = model.node.map(N)(Q, DQ, DDQ, TAU, _full(LAM, C))
+            res, pf, vf, af = model.node.map(N)(Q, DQ, DDQ, TAU, full_legs(LAM, C))
             con.add(f"{ph.name}:dynamics", res)
             con.add(f"{ph.name}:contact_acc", af[rows, :])
             held = ca.repmat(ca.vertcat(*[foothold(leg, i // 2) for leg in C]), 1, N - 1)
@@ -205,10 +149,12 @@ class TrotNlp:
                 con.add(f"{ph.name}:impact_vel", vf[:, 0])  # J_c q̇⁺ = 0, all four feet
                 lifting = PHASES[i + 1].swing
                 keep = [3 * C.index(leg) + j for leg in C if leg not in lifting for j in range(3)]
-                con.add(f"{ph.name}:friction", _friction(LAM[:, : N - 1], mu_eff), -np.inf, 0.0)
-                con.add(f"{ph.name}:friction", _friction(LAM[keep, N - 1], mu_eff), -np.inf, 0.0)
+                con.add(f"{ph.name}:friction", friction_rows(LAM[:, : N - 1], mu_eff), -np.inf, 0.0)
+                con.add(
+                    f"{ph.name}:friction", friction_rows(LAM[keep, N - 1], mu_eff), -np.inf, 0.0
+                )
             else:
-                con.add(f"{ph.name}:friction", _friction(LAM, mu_eff), -np.inf, 0.0)
+                con.add(f"{ph.name}:friction", friction_rows(LAM, mu_eff), -np.inf, 0.0)
                 s = np.arange(1, N - 1) / (N - 1)
                 prof = cfg.clearance_m * (4 * s * (1 - s)) ** 2
                 for leg in ph.swing:
@@ -236,8 +182,8 @@ class TrotNlp:
                 DDQ[:, :-1],
                 DDQ[:, 1:],
                 h,
-                _full(GAM, C),
-                _full(ETA, C),
+                full_legs(GAM, C),
+                full_legs(ETA, C),
             )
             con.add(f"{ph.name}:collocation_q", cq)
             con.add(f"{ph.name}:collocation_dq", cdq)
@@ -255,49 +201,37 @@ class TrotNlp:
             )
             con.add(f"{ph.name}:impact", model.impact(Qb[:, 0], DQa[:, -1], DQb[:, 0], imp))
             land = [3 * leg + j for leg in ph.swing for j in range(3)]
-            con.add(f"{ph.name}:impact_friction", _friction(imp[land], mu_eff), -np.inf, 0.0)
+            con.add(f"{ph.name}:impact_friction", friction_rows(imp[land], mu_eff), -np.inf, 0.0)
         return obj, con
 
     # ------------------------------------------------------------------ solving
     def _derivatives(self) -> dict[str, Any]:
-        """∇f, ∂g/∂x and the Lagrangian Hessian (upper triangle) as SX Functions, built once
-        and shared by the cold and the warm solver (building them is most of the set-up)."""
         if self._derivs is None:
-            x, p, f, g = (self._nlp[k] for k in ("x", "p", "f", "g"))
-            lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
-            hess = ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])
-            self._derivs = {
-                "grad_f": ca.Function(
-                    "nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]
-                ),
-                "jac_g": ca.Function(
-                    "nlp_jac_g", [x, p], [g, ca.jacobian(g, x)], ["x", "p"], ["g", "jac_g_x"]
-                ),
-                "hess_lag": ca.Function(
-                    "nlp_hess_l",
-                    [x, p, lam_f, lam_g],
-                    [hess],
-                    ["x", "p", "lam_f", "lam_g"],
-                    ["hess_gamma_x_x"],
-                ),
-            }
+            self._derivs = build_derivatives(self._nlp)
         return self._derivs
 
     def solver(self, warm: bool) -> Any:
         """The IPOPT solver (cold or warm-start options), created on first use."""
         if warm not in self._solvers:
-            opts = {**DEFAULT_IPOPT, **(WARM_IPOPT if warm else {}), **self.config.ipopt}
-            self._solvers[warm] = ca.nlpsol(
-                "trot_warm" if warm else "trot_cold",
-                "ipopt",
-                self._nlp,
-                {"ipopt": opts, "print_time": False, **self._derivatives()},
+            self._solvers[warm] = make_solver(
+                self._nlp, self._derivatives(), warm, self.config.ipopt
             )
         return self._solvers[warm]
 
     def trajectory(self, x: ArrayLike) -> tuple[tuple[PhaseTrajectory, ...], FloatArray]:
         """Per-phase node arrays of a decision vector and the initial footholds' x (4,)."""
         return unpack(self.layout, np.asarray(x, dtype=np.float64))
+
+    def gait(self, solution: GaitSolution, degree: int = 5) -> GaitParameters:
+        """The gait parameters γ (:mod:`stepstone.library.gait`) of a solution."""
+        return self.gait_from_x(solution.x, solution.steps, degree)
+
+    def gait_from_x(self, x: ArrayLike, steps: ArrayLike, degree: int = 5) -> GaitParameters:
+        """The gait parameters γ of a decision vector x for step lengths ``steps`` (4, 2)."""
+        s = check_steps(steps)
+        phases, f0x = self.trajectory(x)
+        objective = self.objective_value(x, s)
+        return gait_from_trajectory(phases, f0x, s, objective, self.config.foot_y_m, degree)
 
     def initial_guess(self, steps: ArrayLike) -> FloatArray:
         """The kinematic initial guess of :mod:`trot_guess` for ``steps`` (4, 2)."""
@@ -342,7 +276,12 @@ class TrotNlp:
             wall_time_s=wall,
             objective=float(out["f"]),
             max_violation=self.max_violation(xs, s),
+            function_time_s=float(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))),
         )
+
+    def objective_value(self, x: ArrayLike, steps: ArrayLike) -> float:
+        """Σ∫‖τ‖² + w ‖q̈‖² dt of x (N² m² s)."""
+        return float(self._f_fun(np.asarray(x), check_steps(steps).ravel()))
 
     def constraint_values(self, x: ArrayLike, steps: ArrayLike) -> FloatArray:
         """g(x, p) (n_constraints,) for step lengths ``steps``."""
