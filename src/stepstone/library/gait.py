@@ -9,11 +9,11 @@ ground z = 0), linear velocity v_world (m/s), ZYX Euler angles Θ = (roll, pitch
 
 Fit: per phase and channel, least squares to the collocation-node values with the two end
 coefficients pinned to the phase's boundary values, so every channel is continuous across
-phase boundaries.  The boundary value of v and ω at a touchdown (DS → QS) is the
-*post-impact* one: the rigid impact makes the true base velocity jump there, and the
-reference deliberately does not; the fit error at the DS's last node is that jump (a few
-mm/s in the solved gaits).  A phase with fewer nodes than degree + 1 gets the highest
-degree its nodes determine, elevated exactly to ``degree``.
+phase boundaries. The boundary value of v and ω at a touchdown (DS → QS) is the *post-
+impact* one: the rigid impact makes the true base velocity jump there, and the reference
+deliberately does not; the fit error at the DS's last node is that jump (in the solved gaits
+≈ 0.03–0.06 m/s in v_z and ≈ 0.1 rad/s in ω). A phase with fewer nodes than degree + 1 gets
+the highest degree its nodes determine, elevated exactly to ``degree``.
 
 Footholds (5, 4, 3): contact point on the ground (z = 0) of each foot (FR, FL, RR, RL)
 after k = 0..4 steps, x and y relative to the base position at the cycle start (k = 4 is

@@ -44,7 +44,9 @@ class TrotNlpConfig:
     """Discretisation, limits and solver settings of the gait NLP (SI units).
 
     n_nodes_qs / n_nodes_ds: collocation nodes per QS / DS phase (≥ 2 / ≥ 3).
-    qs_duration_s / ds_duration_s: bounds on each phase's duration.
+    qs_duration_s / ds_duration_s: bounds on each phase's duration.  Both lower bounds are
+      active in the solved gaits (∫‖τ‖² dt grows with time spent holding the body up), so
+      they set the gait's period: 4 (0.03 + 0.15..0.17) ≈ 0.75 s.
     mu: friction coefficient; the cone is the inscribed pyramid |λ_x|, |λ_y| ≤ μ/√2 λ_z.
     clearance_m: swing-foot height (above the sphere's ground contact) at mid-swing; the
       bound at normalised DS time s is clearance · (4 s (1 − s))², reaching it at s = ½.
@@ -52,12 +54,19 @@ class TrotNlpConfig:
       upper limit matters: impacts cost no torque, so without it the optimum slams the feet
       down and lets the impulses carry the body.
     foot_y_m: |y| of the footholds (feet stay at y = ±foot_y_m; default under the hips).
-    base_height_m, base_lateral_m, base_angle_rad: box bounds on the base z, |y|,
-      |roll|, |pitch|, |yaw|.  joint_speed_radps: |q̇_joint| bound (A1 motors ≈ 21 rad/s).
-    accel_weight: weight of ∫‖q̈‖² dt added to ∫‖τ‖² dt (regularises the redundant
-      internal forces; 1e-4 changes the objective by < 0.1 %).
+    base_height_m, base_lateral_m, base_angle_rad: box bounds on the base z, |y| and
+      |roll|, |pitch|, |yaw|.  The height bound is active: energy-optimal gaits stand as
+      tall as allowed (straighter legs need less torque).
+    joint_speed_radps: |q̇_joint| bound (A1 motors ≈ 21 rad/s).
+    posture_weight: weight w_Θ of ∫‖Θ‖² dt (N² m² / rad²) added to ∫‖τ‖² dt.  Without it
+      the torque-optimal trunk leans to the angle bounds (pitch nose-up, roll to one side:
+      a pair of mirror-image optima), a poor MPC reference that would also make
+      neighbouring library gaits pick different branches.  1000 keeps |roll|, |pitch|
+      ≲ 0.03 rad and |yaw| ≲ 0.07 rad for 1–4 % more ∫‖τ‖² dt.
+    accel_weight: weight of ∫‖q̈‖² dt (s⁴ N² m²); a tiny regulariser (≈ 0.1 % of the
+      objective at 1e-6), not needed for convergence.
     symmetric_model: use the mirror-symmetrised trunk (:mod:`stepstone.library.symmetry`).
-    ipopt: extra IPOPT options (merged over the defaults of :mod:`trot_nlp`).
+    ipopt: extra IPOPT options (merged over the defaults of :mod:`trot_solver`).
     """
 
     n_nodes_qs: int = 5
@@ -71,9 +80,10 @@ class TrotNlpConfig:
     foot_y_m: float = a1.HIP_OFFSET_Y_M + a1.THIGH_OFFSET_Y_M
     base_height_m: tuple[float, float] = (0.22, 0.30)
     base_lateral_m: float = 0.1
-    base_angle_rad: float = 0.4
+    base_angle_rad: float = 0.2
     joint_speed_radps: float = 21.0
-    accel_weight: float = 1e-4
+    posture_weight: float = 1000.0
+    accel_weight: float = 1e-6
     symmetric_model: bool = True
     ipopt: dict[str, float | int | str] = field(default_factory=dict)
 

@@ -26,7 +26,13 @@ Kuindersma & Tedrake (ICRA 2016)::
     q_{k+1} − q_k = h/2 (q̇_k + q̇_{k+1}) + J_C(q_{k+1})ᵀ γ_k
     q̇_{k+1} − q̇_k = h/2 (q̈_k + q̈_{k+1}) + J_C(q_{k+1})ᵀ η_k
 
-(γ, η free; they vanish as h → 0).  Objective Σ_phases ∫ ‖τ‖² + w ‖q̈‖² dt (trapezoid).
+(γ, η free; they vanish as h → 0).  Objective (trapezoid rule over every phase)::
+
+    Σ_phases ∫ ‖τ‖² + w_Θ ‖Θ‖² + w_a ‖q̈‖² dt,   w_Θ = 1000 N² m²/rad², w_a = 1e-6
+
+— the paper's torque-squared energy plus a posture term (see ``posture_weight`` in
+:class:`TrotNlpConfig`: without it the optimum leans the trunk to its bounds) and a tiny
+acceleration regulariser.
 
 **Constraints**: |τ| ≤ 33.5 N m; joint ranges; |q̇_joint| ≤ 21 rad/s; λ_z ≥ 0 and the
 friction pyramid |λ_x|, |λ_y| ≤ μ/√2 λ_z (inscribed in the cone μ = 0.6); swing feet z ≥ r
@@ -38,7 +44,7 @@ each QS phase with the lifting pair's force zero (the QS → DS switch happens a
 the end of the variable-length QS phase); identity reset QS → DS; two-step periodicity q(QS0
 start) = q⁺(after DS3) − Δ e_x, q̇(QS0 start) = q̇⁺ (yaw and lateral position periodic);
 gauge base x(QS0 start) = 0; box bounds of :mod:`trot_bounds` (base height 0.22–0.30 m,
-|roll|, |pitch|, |yaw| ≤ 0.4).
+|roll|, |pitch|, |yaw| ≤ 0.2 rad).
 
 The impact's unilateral and friction conditions (Λ_z ≥ 0, Λ in the pyramid) are imposed
 on the *landing* pair only.  The already-standing pair's impulses are left free: in the
@@ -173,6 +179,7 @@ class TrotNlp:
             w = np.ones(N)
             w[[0, -1]] = 0.5
             integrand = ca.sum1(TAU**2) + cfg.accel_weight * ca.sum1(DDQ**2)
+            integrand = integrand + cfg.posture_weight * ca.sum1(Q[3:6, :] ** 2)
             obj = obj + h * ca.mtimes(integrand, ca.DM(w))
             cq, cdq = model.interval.map(N - 1)(
                 Q[:, :-1],
@@ -280,7 +287,7 @@ class TrotNlp:
         )
 
     def objective_value(self, x: ArrayLike, steps: ArrayLike) -> float:
-        """Σ∫‖τ‖² + w ‖q̈‖² dt of x (N² m² s)."""
+        """The NLP objective Σ∫ ‖τ‖² + w_Θ ‖Θ‖² + w_a ‖q̈‖² dt at x (N² m² s)."""
         return float(self._f_fun(np.asarray(x), check_steps(steps).ravel()))
 
     def constraint_values(self, x: ArrayLike, steps: ArrayLike) -> FloatArray:
