@@ -227,7 +227,15 @@ def world_to_body_target(
     v_rel = _stack3("v_des_world", v_des_world, n) - _stack3("v_base_world", v_base_world, n)
     w = _stack3("omega_body", omega_body, 1)[0]
     p_body = p_rel @ R  # rows: Rᵀ p
-    v_body = v_rel @ R - np.cross(w, p_body)
+    w_cross_p = np.stack(  # ω × p_body, row-wise (np.cross is slow on small arrays)
+        [
+            w[1] * p_body[:, 2] - w[2] * p_body[:, 1],
+            w[2] * p_body[:, 0] - w[0] * p_body[:, 2],
+            w[0] * p_body[:, 1] - w[1] * p_body[:, 0],
+        ],
+        axis=1,
+    )
+    v_body = v_rel @ R - w_cross_p
     if single:
         return np.asarray(p_body[0], dtype=np.float64), np.asarray(v_body[0], dtype=np.float64)
     return np.asarray(p_body, dtype=np.float64), np.asarray(v_body, dtype=np.float64)

@@ -103,6 +103,14 @@ class NominalReference:
 
     def state_at(self, state: RigidBodyState, cmd: VelocityCommand, tau_s: float) -> RigidBodyState:
         """The reference ``tau_s`` seconds after ``state`` (module docstring)."""
+        p, v, R = self._pose_at(state, cmd, tau_s)
+        return RigidBodyState(p, v, R, np.array([0.0, 0.0, cmd.yaw_rate_radps]))
+
+    @staticmethod
+    def _pose_at(
+        state: RigidBodyState, cmd: VelocityCommand, tau_s: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(p_world, v_world, R_world_body) of the reference ``tau_s`` after ``state``."""
         tau = float(tau_s)
         w = cmd.yaw_rate_radps
         psi0 = yaw_of(state.R_world_body)
@@ -118,7 +126,7 @@ class NominalReference:
         p = np.array([state.p_world[0] + dxy[0], state.p_world[1] + dxy[1], cmd.height_m])
         R = rot_z(psi)
         v = R @ np.array([cmd.vx_mps, cmd.vy_mps, 0.0])
-        return RigidBodyState(p, v, R, np.array([0.0, 0.0, w]))
+        return p, v, R
 
     def trajectory(self, state: RigidBodyState, cmd: VelocityCommand) -> list[RigidBodyState]:
         """The N+1 reference states at t, t + dt, ..., t + N dt for the MPC."""
@@ -139,9 +147,8 @@ class NominalReference:
             raise ConfigError(f"leg={leg!r} is out of range: allowed 0..3 (FR, FL, RR, RL)")
         check_range("time_to_touchdown_s", time_to_touchdown_s, 0.0, 10.0)
         check_range("stance_duration_s", stance_duration_s, 0.0, 10.0)
-        ref = self.state_at(state, cmd, time_to_touchdown_s)
-        p = ref.p_world + ref.R_world_body @ hip_footprint_body(int(leg))
-        v_cmd = ref.v_world
+        p_ref, v_cmd, R_ref = self._pose_at(state, cmd, time_to_touchdown_s)
+        p = p_ref + R_ref @ hip_footprint_body(int(leg))
         v = np.array([state.v_world[0], state.v_world[1], 0.0])
         p = p + 0.5 * stance_duration_s * v_cmd + self.config.raibert_gain_s * (v - v_cmd)
         if self.config.centrifugal:
