@@ -76,7 +76,8 @@ def check_gait(nlp: TrotNlp, sol: GaitSolution) -> None:
 def test_gait_solves_and_satisfies_constraints(solved: SolvedGaits, name: str) -> None:
     sol = solved[name]
     print(f"{name}: {sol.iterations} iterations, {sol.wall_time_s:.2f} s, J = {sol.objective:.3f}")
-    check_gait(solved.nlp, sol)
+    assert sol.success, sol.status
+    check_gait(solved.nlp, sol)  # asserts every constraint independently of the NLP
 
 
 def test_step_lengths_move_the_named_feet(solved: SolvedGaits) -> None:

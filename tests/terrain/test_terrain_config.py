@@ -75,10 +75,13 @@ def test_bad_parameter_raises_config_error_naming_it(name: str, kwargs: dict[str
 
 
 def test_edges_of_the_allowed_ranges_are_accepted() -> None:
-    TerrainConfig(gap_min_m=0.0, gap_max_m=0.0)
-    TerrainConfig(gap_min_m=0.5, gap_max_m=0.5, n_stones=200, friction=2.0)
-    TerrainConfig(n_stones=1, friction=0.05, pit_depth_m=0.1, lateral_offset_max_m=0.1)
-    TerrainConfig(start_front_x_m=0.35, start_length_m=0.95)
+    # Constructing must not raise at the edges; the values are kept as given.
+    assert TerrainConfig(gap_min_m=0.0, gap_max_m=0.0).gap_max_m == 0.0
+    cfg = TerrainConfig(gap_min_m=0.5, gap_max_m=0.5, n_stones=200, friction=2.0)
+    assert (cfg.n_stones, cfg.friction) == (200, 2.0)
+    cfg = TerrainConfig(n_stones=1, friction=0.05, pit_depth_m=0.1, lateral_offset_max_m=0.1)
+    assert cfg.pit_depth == 0.1
+    assert TerrainConfig(start_front_x_m=0.35, start_length_m=0.95).start_length_m == 0.95
 
 
 def test_config_is_frozen() -> None:
