@@ -23,22 +23,20 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import hashlib  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Iterator  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import stepstone  # noqa: E402
 from stepstone.control.mpc_types import MpcConfig  # noqa: E402
 from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
+from stepstone.provenance import source_fingerprint  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
 from stepstone.sim.types import OutcomeKind  # noqa: E402
 from stepstone.sim.world import World, WorldConfig  # noqa: E402
@@ -50,16 +48,6 @@ TARGET_RTF = 5.0
 WINDOW_NOMINAL_S = 10.0  # drifts are reported per 10 s
 DEFAULT_FORM, DEFAULT_LIN = MpcConfig().force_form, MpcConfig().linearization
 VARIANTS = (("all", "exact"), ("all", "paper"), ("first", "exact"), ("first", "paper"))
-
-
-def source_fingerprint() -> str:
-    """A short hash of the stepstone sources this run imported (others edit them meanwhile)."""
-    root = Path(stepstone.__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:12]
 
 
 @dataclass(frozen=True)

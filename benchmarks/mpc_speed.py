@@ -22,24 +22,22 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import copy  # noqa: E402
 import gc  # noqa: E402
-import hashlib  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from dataclasses import dataclass, field, replace  # noqa: E402
 from functools import partial  # noqa: E402
-from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import stepstone  # noqa: E402
 from stepstone.control.body_model import a1_single_body  # noqa: E402
 from stepstone.control.convex_mpc import ConvexMpc  # noqa: E402
 from stepstone.control.gvmpc import Gvmpc  # noqa: E402
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc  # noqa: E402
 from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
+from stepstone.provenance import source_fingerprint  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
 from stepstone.sim.world import World, WorldConfig  # noqa: E402
 from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
@@ -48,16 +46,6 @@ TARGET_SOLVE_US = 100.0  # the paper's 1e-4 s QP solve
 TARGET_UPDATE_US = 500.0  # full GVMPC update
 GVMPC_VARIANTS = (("all", "exact"), ("all", "paper"), ("first", "exact"), ("first", "paper"))
 CONVEX_SAME_EPS = "convex eps=solver_eps"
-
-
-def source_fingerprint() -> str:
-    """A short hash of the stepstone sources this run imported (others edit them meanwhile)."""
-    root = Path(stepstone.__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:12]
 
 
 @dataclass
