@@ -21,6 +21,16 @@ Kind = Annotated[
 KindOnly = Annotated[
     str, typer.Option("--kind", "-k", help="aligned | staggered | random | flat (| slope)")
 ]
+
+
+def _add_library_commands() -> None:
+    from stepstone.cli_library import library_app
+
+    app.add_typer(library_app, name="library")
+
+
+_add_library_commands()
+
 Seed = Annotated[int, typer.Option("--seed", "-s", help="terrain seed (same seed, same course)")]
 
 

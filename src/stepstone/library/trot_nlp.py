@@ -78,6 +78,11 @@ from stepstone.library.trot_layout import (
     full_legs,
     unpack,
 )
+from stepstone.library.trot_mirror import (
+    shift_bound_multipliers,
+    shift_constraint_rows,
+    shift_solution,
+)
 from stepstone.library.trot_solver import GaitSolution, build_derivatives, make_solver
 from stepstone.robot import a1
 
@@ -104,6 +109,7 @@ class TrotNlp:
         self._lbx, self._ubx = variable_bounds(self.layout)
         self._solvers: dict[bool, Any] = {}
         self._derivs: dict[str, Any] | None = None
+        self._g_perm: NDArray[np.intp] | None = None
         self.build_time_s = time.perf_counter() - t0
 
     @property
@@ -284,6 +290,26 @@ class TrotNlp:
             objective=float(out["f"]),
             max_violation=self.max_violation(xs, s),
             function_time_s=float(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))),
+        )
+
+    def shifted(self, solution: GaitSolution) -> GaitSolution:
+        """The solution re-started half a cycle later (:func:`.trot_mirror.shift_solution`):
+        a solution of γ(Δ − l0, Δ − l1) with its multipliers, obtained without a solve
+        (``iterations`` 0, ``wall_time_s`` the time to re-label and check it)."""
+        t0 = time.perf_counter()
+        x, steps = shift_solution(self.layout, solution.x, solution.steps)
+        if self._g_perm is None:
+            self._g_perm = shift_constraint_rows(self.constraint_names)
+        return GaitSolution(
+            steps=steps,
+            x=x,
+            lam_x=shift_bound_multipliers(self.layout, solution.lam_x),
+            lam_g=np.asarray(solution.lam_g)[self._g_perm],
+            status=solution.status,
+            iterations=0,
+            wall_time_s=time.perf_counter() - t0,
+            objective=self.objective_value(x, steps),
+            max_violation=self.max_violation(x, steps),
         )
 
     def objective_value(self, x: ArrayLike, steps: ArrayLike) -> float:

@@ -1,0 +1,110 @@
+"""``stepstone library …``: build the gait library, and report on a built one."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from stepstone.errors import StepstoneError
+
+library_app = typer.Typer(help="Build and inspect the gait library.", no_args_is_help=True)
+
+
+def _fail(exc: StepstoneError) -> None:
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(code=2)
+
+
+@library_app.command("build")
+def build(
+    grid: Annotated[
+        str, typer.Option(help="step-length values L in m, comma-separated (grid L⁴)")
+    ] = "-0.2,-0.1,0,0.1,0.2",
+    workers: Annotated[int, typer.Option(help="worker processes (1: in this process)")] = 2,
+    executor: Annotated[str, typer.Option(help="local | ray")] = "local",
+    address: Annotated[str | None, typer.Option(help="Ray cluster address (executor ray)")] = None,
+    cache: Annotated[
+        Path, typer.Option(help="per-gait results; a build run again here resumes")
+    ] = Path("runs/library_build"),
+    out: Annotated[
+        Path | None, typer.Option(help="library file (default: CACHE/a1_trot_library.npz)")
+    ] = None,
+    qs_nodes: Annotated[int, typer.Option(help="collocation nodes per QS phase")] = 5,
+    ds_nodes: Annotated[int, typer.Option(help="collocation nodes per DS phase")] = 9,
+) -> None:
+    """Solve every gait of the grid (resuming a cached build), write the library file."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from stepstone.library.build import build_library
+    from stepstone.library.grid import LibraryGrid
+    from stepstone.library.store import write_library
+    from stepstone.library.trot_layout import TrotNlpConfig
+    from stepstone.library.trot_nlp import TrotNlp
+    from stepstone.provenance import source_fingerprint
+
+    try:
+        g = LibraryGrid.parse(grid)
+        config = TrotNlpConfig(n_nodes_qs=qs_nodes, n_nodes_ds=ds_nodes)
+        columns = (
+            "{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            "{task.fields[last]}",
+        )
+        with Progress(*columns) as bar:
+            task = bar.add_task("gaits", total=g.size, last="")
+
+            def show(done: int, total: int, rec: object) -> None:
+                from stepstone.library.build import GaitRecord
+
+                assert isinstance(rec, GaitRecord)
+                tag = "ok" if rec.converged else f"FAILED {rec.solution.status}"
+                bar.update(task, completed=done, last=f"{g.name(rec.key)} {rec.source} {tag}")
+
+            t0 = time.perf_counter()
+            report = build_library(g, config, cache, executor, workers, address, show)
+            bar.update(task, completed=len(report.records))
+        for line in report.summary():
+            typer.echo(line)
+        path = out or cache / "a1_trot_library.npz"
+        t1 = time.perf_counter()
+        write_library(
+            path,
+            report,
+            TrotNlp(config),
+            {"source_fingerprint": source_fingerprint(), "build_s": t1 - t0},
+        )
+        (cache / "report.txt").write_text("\n".join(report.summary()) + "\n")
+        typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    except StepstoneError as exc:
+        _fail(exc)
+
+
+@library_app.command("info")
+def info(
+    path: Annotated[Path | None, typer.Argument(help="library file (default: shipped)")] = None,
+) -> None:
+    """Print a library's build report and per-gait solver figures."""
+    import numpy as np
+
+    from stepstone.library.gait_library import GaitLibrary
+
+    try:
+        lib = GaitLibrary.load(path)
+    except StepstoneError as exc:
+        _fail(exc)
+        return
+    typer.echo(f"{lib.path}: {len(lib)} gaits, grid L = {list(lib.grid.values_m)} m")
+    for line in lib.build_info.get("report", []):
+        typer.echo(f"  {line}")
+    solved = np.array([s == "solved" for s in lib.sources()])
+    for name in ("iterations", "cpu_time_s", "wall_time_s", "objective", "max_violation"):
+        v = lib.stat(name)
+        v = v[solved] if name.endswith("_s") or name == "iterations" else v
+        typer.echo(f"  {name}: median {np.median(v):.3g}, max {v.max():.3g}")
+    for name, status in lib.failures:
+        typer.echo(f"  FAILED {name}: {status}")

@@ -1,0 +1,186 @@
+"""The gait-library file: one versioned, checksummed ``.npz`` (no pickles).
+
+Written by :func:`write_library` from a build (:mod:`stepstone.library.build`) and read by
+:func:`read_library`.  Contents (M = |L|⁴ gaits, in the grid's lexicographic key order):
+
+=================  ===================  ============================================
+name               shape / type         meaning
+=================  ===================  ============================================
+format_version     int                  :data:`FORMAT_VERSION`
+model_hash         str                  :func:`stepstone.library.model_hash.model_hash`
+grid_m             (|L|,)               the step-length values L, m
+nlp_config         JSON str             the :class:`TrotNlpConfig` the gaits solve
+build              JSON str             build figures (wall time, workers, report lines)
+converged          (M,) bool            IPOPT Solve_Succeeded
+status, source     (M,) str             IPOPT status; "solved" or "shifted"
+iterations         (M,) int             IPOPT iterations over all attempts
+starts             (M,) int             IPOPT runs needed (1 = first warm start)
+wall_time_s        (M,)                 solver wall time, s
+cpu_time_s         (M,)                 worker CPU time, s
+objective          (M,)                 NLP objective, N² m² s
+max_violation      (M,)                 largest constraint / bound violation
+steps              (M, 4, 2)            completed step lengths s_0..s_3, m
+durations_s        (M, 8)               phase durations, s
+coeffs             (M, 8, d + 1, 12)    γ's Bézier coefficients (:mod:`.gait`)
+footholds_m        (M, 5, 4, 3)         footholds (:mod:`.gait`)
+ds_stance          (4, 2) int           stance pair of DS0..DS3 (all gaits)
+nodes_per_phase    (8,) int             collocation nodes per phase
+node_t_s           (M, n)               node times from the cycle start, s
+node_q, node_dq    (M, n, 18) float32   configuration and its rate at the nodes
+node_tau           (M, n, 12) float32   joint torques at the nodes, N m
+checksum           str                  SHA-256 over every other entry
+=================  ===================  ============================================
+
+Node trajectories are float32 (they are for replays and plots; γ is float64).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import zipfile
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepstone.errors import StepstoneError
+from stepstone.library.build import BuildReport
+from stepstone.library.model_hash import model_hash
+from stepstone.library.trot_nlp import TrotNlp
+
+FORMAT_VERSION = 1
+_REQUIRED = (
+    "format_version",
+    "model_hash",
+    "grid_m",
+    "nlp_config",
+    "build",
+    "converged",
+    "status",
+    "source",
+    "iterations",
+    "starts",
+    "wall_time_s",
+    "cpu_time_s",
+    "objective",
+    "max_violation",
+    "steps",
+    "durations_s",
+    "coeffs",
+    "footholds_m",
+    "ds_stance",
+    "nodes_per_phase",
+    "node_t_s",
+    "node_q",
+    "node_dq",
+    "node_tau",
+)
+
+
+class LibraryFileError(StepstoneError):
+    """A library file is missing, corrupted, of another format version or another model."""
+
+
+def checksum(arrays: dict[str, NDArray[Any]]) -> str:
+    """SHA-256 over name, dtype, shape and bytes of every entry except ``checksum``."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        if name == "checksum":
+            continue
+        a = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        digest.update(a.tobytes())
+    return digest.hexdigest()
+
+
+def write_library(path: Path, report: BuildReport, nlp: TrotNlp, extra: dict[str, Any]) -> None:
+    """Write the library of a finished build (every grid point must have a record)."""
+    grid, keys = report.grid, report.grid.keys()
+    missing = [grid.name(k) for k in keys if k not in report.records]
+    if missing:
+        raise StepstoneError(f"cannot write a library with {len(missing)} gaits missing")
+    if nlp.config != report.config:
+        raise StepstoneError("the NLP given to write_library is not the one the build used")
+    recs = [report.records[k] for k in keys]
+    gaits, nodes = [], []
+    for rec in recs:
+        gaits.append(nlp.gait_from_x(rec.solution.x, rec.solution.steps))
+        phases, _ = nlp.trajectory(rec.solution.x)
+        nodes.append(phases)
+    cat = lambda f: np.stack([np.concatenate([f(ph) for ph in p]) for p in nodes])  # noqa: E731
+    arrays: dict[str, NDArray[Any]] = {
+        "format_version": np.array(FORMAT_VERSION),
+        "model_hash": np.array(model_hash()),
+        "grid_m": grid.values,
+        "nlp_config": np.array(json.dumps(asdict(report.config))),
+        "build": np.array(
+            json.dumps(
+                {
+                    "workers": report.workers,
+                    "wall_time_s_last_run": report.wall_time_s,
+                    "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+                    "report": report.summary(),
+                    **extra,
+                }
+            )
+        ),
+        "converged": np.array([r.converged for r in recs]),
+        "status": np.array([r.solution.status for r in recs]),
+        "source": np.array([r.source for r in recs]),
+        "iterations": np.array([r.iterations for r in recs], dtype=np.int64),
+        "starts": np.array([len(r.attempts) for r in recs], dtype=np.int64),
+        "wall_time_s": np.array([r.wall_time_s for r in recs]),
+        "cpu_time_s": np.array([r.cpu_time_s for r in recs]),
+        "objective": np.array([r.solution.objective for r in recs]),
+        "max_violation": np.array([r.solution.max_violation for r in recs]),
+        "steps": np.stack([g.steps for g in gaits]),
+        "durations_s": np.stack([g.durations_s for g in gaits]),
+        "coeffs": np.stack([g.coeffs for g in gaits]),
+        "footholds_m": np.stack([g.footholds_m for g in gaits]),
+        "ds_stance": np.array(gaits[0].ds_stance, dtype=np.int64),
+        "nodes_per_phase": np.array([len(ph.t_s) for ph in nodes[0]], dtype=np.int64),
+        "node_t_s": cat(lambda ph: ph.t_s),
+        "node_q": cat(lambda ph: ph.q).astype(np.float32),
+        "node_dq": cat(lambda ph: ph.dq).astype(np.float32),
+        "node_tau": cat(lambda ph: ph.tau).astype(np.float32),
+    }
+    arrays["checksum"] = np.array(checksum(arrays))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
+    os.replace(tmp, path)
+
+
+def read_library(path: Path, check_model: bool = True) -> dict[str, NDArray[Any]]:
+    """The arrays of a library file, verified (format version, checksum, model hash)."""
+    path = Path(path)
+    if not path.is_file():
+        raise LibraryFileError(f"gait library {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {name: z[name] for name in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise LibraryFileError(f"gait library {path} is not a readable .npz file: {exc}") from exc
+    missing = [n for n in (*_REQUIRED, "checksum") if n not in arrays]
+    if missing:
+        raise LibraryFileError(f"gait library {path} lacks {', '.join(missing)}: corrupted?")
+    version = int(arrays["format_version"])
+    if version != FORMAT_VERSION:
+        raise LibraryFileError(
+            f"gait library {path} has format version {version}; this stepstone reads "
+            f"version {FORMAT_VERSION} (rebuild it with `stepstone library build`)"
+        )
+    if checksum(arrays) != str(arrays["checksum"]):
+        raise LibraryFileError(f"gait library {path} fails its checksum: the file is corrupted")
+    if check_model and str(arrays["model_hash"]) != model_hash():
+        raise LibraryFileError(
+            f"gait library {path} was built for robot model {arrays['model_hash']}, but the "
+            f"model is now {model_hash()}: rebuild it with `stepstone library build`"
+        )
+    return arrays
