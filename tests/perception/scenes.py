@@ -41,6 +41,9 @@ class Walk:
     pose: BasePose
     stats: dict[str, list[FusionStats]] = field(default_factory=dict)
     n_outliers: int = 0
+    cam_poses: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)
+    image_size: tuple[int, int] = (0, 0)
+    fovy_deg: float = 0.0
 
 
 def add_noise(
@@ -77,11 +80,14 @@ def walk(
     maps = {v: ElevationMap(map_config) for v in variants}
     result = Walk(terrain, maps, BasePose(np.eye(3), np.zeros(3), np.zeros((6, 6))))
     result.stats = {v: [] for v in variants}
+    result.image_size = (width, height)
+    result.fovy_deg = float(world.model.cam_fovy[world.model.camera("depth_camera").id])
     n = round(distance_m / step_m) + 1
     for k in range(n):
         set_trunk_pose(world, (k * step_m, 0.0, a1.NOMINAL_STANDING_HEIGHT_M))
         pose = BasePose.from_ground_truth(world.ground_truth().base)
         clean = cast_depth(world, width, height)
+        result.cam_poses.append((clean.cam_pos_world, clean.cam_R_world))
         noisy_pts, noisy_var = add_noise(clean.points_cam, rng, 0.01)
         for v in variants:
             if v == "clean":

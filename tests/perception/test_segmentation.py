@@ -19,7 +19,7 @@ from stepstone.perception import (
 )
 from stepstone.perception.planefit import plane_fit
 from stepstone.terrain import TerrainConfig, make_terrain
-from tests.perception.metrics import iou, union_steppable
+from tests.perception.metrics import iou, terrain_steppable
 
 H = 0.0125
 
@@ -39,7 +39,7 @@ def test_true_heights_segment_like_the_ground_truth(kind: str) -> None:
     terrain = make_terrain(TerrainConfig(kind=kind, seed=1))
     g = GridGeometry.around((1.2, 0.0), (2.4, 1.2), H)
     seg = segment_steppable(oracle_snapshot(terrain, g))
-    gt = union_steppable(terrain, g, (0.05,))[0]
+    gt = terrain_steppable(terrain, g, 0.05)
     region = np.zeros(g.shape, dtype=bool)
     region[6:-6, 6:-6] = True  # the window's border is unknown beyond: 5 cm lost there
     assert iou(seg.steppable, gt, region) >= 0.98
@@ -48,6 +48,38 @@ def test_true_heights_segment_like_the_ground_truth(kind: str) -> None:
     orc = oracle_foothold_map(terrain, g, 0.05)
     np.testing.assert_array_equal(orc.steppable, terrain.is_steppable(g.centers_xy(), 0.05))
     np.testing.assert_array_equal(orc.height, terrain.top_height(g.centers_xy()))
+
+
+@pytest.mark.parametrize("kind", ["staggered", "random"])
+def test_ground_truth_is_the_faces_shrunk_by_a_disc(kind: str) -> None:
+    """terrain_steppable against brute force: 720 points on the 5 cm circle around each
+    sampled cell centre (and the centre) all on a face, by ``Terrain.is_steppable``."""
+    terrain = make_terrain(TerrainConfig(kind=kind, seed=1))
+    g = GridGeometry.around((1.0, 0.0), (1.2, 0.9), H)
+    truth = terrain_steppable(terrain, g, 0.05)
+    centers = g.centers_xy()
+    rng = np.random.default_rng(0)
+    near = terrain_steppable(terrain, g, 0.045) & ~terrain_steppable(terrain, g, 0.055)
+    picks = np.concatenate([np.argwhere(near), rng.integers(0, g.shape, size=(300, 2))])
+    angles = np.linspace(0.0, 2.0 * math.pi, 720, endpoint=False)
+    ring = 0.05 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    n_checked = 0
+    for i, j in picks:
+        c = centers[i, j]
+        # Skip the ties: a face edge within 0.1 mm of the circle.
+        outer, inner = (terrain.is_steppable(c + s * ring).all() for s in (1.002, 0.998))
+        if outer != inner:
+            continue
+        on_face = terrain.is_steppable(c[None], 0.0)[0]
+        expected = bool(on_face and terrain.is_steppable(c + ring).all())
+        assert truth[i, j] == expected, (c, truth[i, j])
+        n_checked += 1
+    assert n_checked > 400
+    assert near.any() and truth.any()
+    # Where faces do not touch it is the per-box ground truth (random: L/R pairs are apart).
+    if kind == "random":
+        box = terrain.is_steppable(centers, 0.05)
+        assert np.count_nonzero(truth != box) < 0.01 * np.count_nonzero(box)
 
 
 def test_plane_fit_matches_least_squares() -> None:
