@@ -217,3 +217,30 @@ def test_library_refuses_to_write_an_incomplete_build(
     )
     with pytest.raises(StepstoneError, match="missing"):
         write_library(tmp_path / "x.npz", partial, TrotNlp.__new__(TrotNlp), {})
+
+
+def test_ray_executor_without_ray_says_how_to_install(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
+    with pytest.raises(ConfigError, match=r"stepstone\[cluster\]"):
+        build_library(GRID, COARSE, tmp_path, executor="ray", workers=2)
+    with pytest.raises(ConfigError, match="executor"):
+        build_library(GRID, COARSE, tmp_path / "x", executor="slurm", workers=2)
+
+
+def test_ray_executor_gives_the_same_gaits_as_the_local_build(
+    built: tuple[BuildReport, int], tmp_path: Path
+) -> None:
+    ray = pytest.importorskip("ray")  # the optional `cluster` extra
+    sub = LibraryGrid((0.0,))
+    try:
+        report = build_library(sub, COARSE, tmp_path, executor="ray", workers=1)
+    finally:
+        ray.shutdown()
+    key = GRID.key_of((0.0, 0.0), (0.0, 0.0))
+    assert key is not None
+    x_ray = report.records[sub.seed].solution.x
+    np.testing.assert_array_equal(x_ray, built[0].records[key].solution.x)

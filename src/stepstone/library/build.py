@@ -100,6 +100,23 @@ class BuildCache:
         else:
             _write_atomic(path, json.dumps(want, indent=1).encode())
 
+    def runs(self) -> list[dict[str, object]]:
+        """The log of build runs on this cache (``runs.json``), oldest first."""
+        path = self.folder / "runs.json"
+        if not path.exists():
+            return []
+        try:
+            runs: list[dict[str, object]] = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise StepstoneError(f"build log {path} is unreadable: {exc}") from exc
+        return runs
+
+    def log_run(self, run: dict[str, object]) -> list[dict[str, object]]:
+        """Append one run to ``runs.json``; returns the whole log."""
+        runs = [*self.runs(), run]
+        _write_atomic(self.folder / "runs.json", json.dumps(runs, indent=1).encode())
+        return runs
+
     def path(self, key: Key) -> Path:
         """File of one gait."""
         return self.folder / "gaits" / f"{self.grid.name(key)}.npz"
@@ -182,6 +199,7 @@ class BuildReport:
     workers: int
     resumed: int
     unsolved: list[Key] = field(default_factory=list)
+    runs: list[dict[str, object]] = field(default_factory=list)
 
     @property
     def failed(self) -> list[GaitRecord]:
@@ -200,6 +218,13 @@ class BuildReport:
             f"this run: {self.wall_time_s / 60:.1f} min wall on {self.workers} worker(s), "
             f"{self.resumed} gaits resumed from the cache",
         ]
+        for i, run in enumerate(self.runs):
+            lines.append(
+                f"build run {i + 1}: {run.get('started', '?')}, {run.get('gaits_finished')} gaits "
+                f"in {float(run.get('wall_time_s', 0.0)) / 60:.1f} min on "  # type: ignore[arg-type]
+                f"{run.get('workers')} {run.get('executor')} worker(s)"
+                + (f" ({run['note']})" if "note" in run else "")
+            )
         if solved:
             it = np.array([r.iterations for r in solved])
             wall = np.array([r.wall_time_s for r in solved])
@@ -241,6 +266,7 @@ def build_library(
     """Solve (or resume) every gait of ``grid``; ``progress(done, total, record)`` is
     called as each gait finishes."""
     t0 = time.perf_counter()
+    started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     cache = BuildCache(cache_dir, grid, config)
     to_solve, derived = grid.plan()
     records = {k: r for k in grid.keys() if (r := cache.load(k)) is not None}
@@ -296,7 +322,23 @@ def build_library(
         if pool is not None:
             pool.close()
     unsolved = [k for k in grid.keys() if k not in records]
-    return BuildReport(grid, config, records, time.perf_counter() - t0, workers, resumed, unsolved)
+    wall = time.perf_counter() - t0
+    finished_now = len(records) - resumed
+    runs = (
+        cache.runs()
+        if not finished_now
+        else cache.log_run(
+            {
+                "started": started,
+                "wall_time_s": wall,
+                "executor": executor,
+                "workers": workers,
+                "gaits_finished": finished_now,
+                "load_average_end": os.getloadavg()[0],
+            }
+        )
+    )
+    return BuildReport(grid, config, records, wall, workers, resumed, unsolved, runs)
 
 
 def _records(result: TaskResult) -> list[GaitRecord]:

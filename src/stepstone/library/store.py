@@ -123,6 +123,7 @@ def write_library(path: Path, report: BuildReport, nlp: TrotNlp, extra: dict[str
                 {
                     "workers": report.workers,
                     "wall_time_s_last_run": report.wall_time_s,
+                    "runs": report.runs,
                     "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
                     "report": report.summary(),
                     **extra,

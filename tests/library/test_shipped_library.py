@@ -1,0 +1,89 @@
+"""The gait library shipped in the package: complete, feasible, and reproducible.
+
+The check suite rebuilds the 2⁴-gait sub-grid L = {0, 0.1} m (9 IPOPT solves, 7 gaits
+derived by the half-cycle shift) with the library's own NLP settings and compares it with
+the shipped gaits: the sub-grid takes the same continuation path as the full build
+(tests/library/test_grid_plan.py), so the gaits must agree to solver round-off.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stepstone.library import (
+    BuildReport,
+    GaitLibrary,
+    LibraryGrid,
+    TrotNlp,
+    TrotNlpConfig,
+    build_library,
+    default_library_path,
+)
+from stepstone.library.step_lengths import cycle_displacement
+
+#: Gaits of the shipped library that did not converge (name → IPOPT status); see README.
+KNOWN_FAILURES: dict[str, str] = {}
+
+
+@pytest.fixture(scope="module")
+def shipped() -> GaitLibrary:
+    return GaitLibrary.load()
+
+
+def _config(lib: GaitLibrary) -> TrotNlpConfig:
+    cfg = dict(lib.nlp_config)
+    for name in ("qs_duration_s", "ds_duration_s", "touchdown_speed_mps", "base_height_m"):
+        cfg[name] = tuple(cfg[name])
+    return TrotNlpConfig(**cfg)
+
+
+def test_shipped_library_is_the_paper_grid_and_converged(shipped: GaitLibrary) -> None:
+    assert default_library_path().is_file()
+    assert len(shipped) == 625
+    np.testing.assert_allclose(shipped.grid.values_m, (-0.2, -0.1, 0.0, 0.1, 0.2))
+    assert dict(shipped.failures) == KNOWN_FAILURES
+    ok = np.array([shipped.converged(k) for k in shipped.keys])
+    viol = shipped.stat("max_violation")[ok]
+    print(f"{ok.sum()} converged; max violation {viol.max():.1e}")
+    assert viol.max() <= 1e-6
+    assert _config(shipped) == TrotNlpConfig()  # built with the default NLP
+
+
+def test_shipped_gaits_are_periodic_and_travel_their_steps(shipped: GaitLibrary) -> None:
+    for key in shipped.keys[::37]:
+        g = shipped.gait(key)
+        l0, l1 = shipped.grid.step_lengths(key)
+        np.testing.assert_allclose(g.steps[:2], np.stack([l0, l1]))
+        delta = cycle_displacement(g.steps)
+        assert g.delta_m == pytest.approx(delta, abs=1e-9)
+        start, end = g.evaluate_in_phase(0, 0.0), g.evaluate_in_phase(7, 1.0)
+        # Two-step periodicity: the base returns to its start shifted by Δ in x.
+        np.testing.assert_allclose(end.p_world - start.p_world, (delta, 0.0, 0.0), atol=1e-9)
+        np.testing.assert_allclose(end.theta, start.theta, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def rebuilt(shipped: GaitLibrary, tmp_path_factory: pytest.TempPathFactory) -> BuildReport:
+    cache: Path = tmp_path_factory.mktemp("rebuild")
+    return build_library(LibraryGrid((0.0, 0.1)), _config(shipped), cache, workers=1)
+
+
+def test_rebuilt_sub_grid_matches_the_shipped_gaits(
+    shipped: GaitLibrary, rebuilt: BuildReport
+) -> None:
+    nlp = TrotNlp(_config(shipped))
+    worst = 0.0
+    for key, rec in rebuilt.records.items():
+        l0, l1 = rebuilt.grid.step_lengths(key)
+        full_key = shipped.grid.key_of(l0, l1)
+        assert full_key is not None and rec.converged
+        mine = nlp.gait_from_x(rec.solution.x, rec.solution.steps)
+        theirs = shipped.gait(full_key)
+        assert mine.objective == pytest.approx(theirs.objective, rel=1e-6)
+        np.testing.assert_allclose(mine.durations_s, theirs.durations_s, atol=1e-6)
+        np.testing.assert_allclose(mine.coeffs, theirs.coeffs, atol=1e-5)
+        worst = max(worst, float(np.abs(mine.coeffs - theirs.coeffs).max()))
+    print(f"largest coefficient difference rebuilt vs shipped: {worst:.1e}")
