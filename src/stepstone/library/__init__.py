@@ -39,6 +39,7 @@ from stepstone.library.gait_library import (
 from stepstone.library.grid import LibraryGrid
 from stepstone.library.hybrid import PHASES, HybridTrotModel, a1_hybrid_model, impact_map
 from stepstone.library.model_tree import KinematicTree, TreeBody, tree_from_mujoco
+from stepstone.library.replay import ReplayConfig, ReplayResult, ReplayTolerance, replay_gait
 from stepstone.library.step_lengths import (
     complete_steps,
     cycle_displacement,
@@ -69,6 +70,9 @@ __all__ = [
     "LibraryGrid",
     "PhaseNodes",
     "PhaseTrajectory",
+    "ReplayConfig",
+    "ReplayResult",
+    "ReplayTolerance",
     "TreeBody",
     "TrotNlp",
     "TrotNlpConfig",
@@ -89,6 +93,7 @@ __all__ = [
     "mirror_solution",
     "mirror_step_lengths",
     "read_library",
+    "replay_gait",
     "shift_solution",
     "symmetric_a1_euler_dynamics",
     "tree_from_mujoco",

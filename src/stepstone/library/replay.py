@@ -131,6 +131,8 @@ class ReplayTolerance:
     touchdown rings where the rigid impact jumps), joint tracking 0.056 rad.  The limits
     leave a factor ≈ 1.4–3 on those, yet a replay on PD alone (``torque_scale = 0``) fails
     every one of those gaits: joint tracking ≥ 0.15 rad, joints at T ≥ 0.1 rad.
+    Over all 625 shipped gaits (``benchmarks/library_replay.py``) 619 pass; the other six,
+    all with opposite left and right steps, miss only ``joint_rad`` (0.052–0.071 rad).
 
     position_m + position_per_displacement · |Δ|: the base-position limit at T.
     joint_tracking_rad: limit on the largest |q_j^d − q_j| over the run.
