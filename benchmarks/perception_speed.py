@@ -12,13 +12,15 @@ Timings (one thread; BLAS pinned before numpy loads): ``transform`` (camera poin
 world points with variances), ``fuse`` (move the window + Kalman fusion), ``segment``
 (snapshot + segmentation + FootholdMap). Median and 95th percentile over the walk.
 
-Scores every 10th frame over the cells the map knows up to 0.8 m ahead of the base
-(``near``) and over all known cells (``all``), less the 5 cm the margin takes off the
-window's own edge (the map knows nothing beyond it): height RMSE on cells ≥ 1 cell inside a top
-face; IoU of the steppable mask against ``Terrain.is_steppable(xy, 0.05)`` (``box``, the
-literal ground truth), against the union of faces shrunk by 5 cm (``union``: no phantom
-edge where two faces touch) and the one-cell-tolerant union IoU (``tol``). Means over
-the walk.
+Scores every 10th frame over the *seen region* (the cells whose centre, at the stone
+tops' level, was inside some frame's image, less those within the 5 cm margin of that
+footprint's edge, as ``tests/perception/test_walk.py``), up to 0.8 m ahead of the base
+(``near``) and all of it (``all``): height RMSE on known cells ≥ 1 cell inside a top face;
+IoU of the steppable mask against the ground truth, the top faces shrunk by a 5 cm disc
+(``truth``: ``tests.perception.metrics.terrain_steppable``), against the per-box
+``Terrain.is_steppable(xy, 0.05)`` (``box``: also a phantom 10 cm strip where two faces
+touch), and the truth IoU ignoring cells within one cell of the true boundary (``tol``).
+Means over the walk.
 
     python benchmarks/perception_speed.py [--kinds aligned staggered random flat]
         [--seed 0] [--max-frames 0]
@@ -41,8 +43,9 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.perception
 
-from tests.perception.metrics import iou, union_steppable  # noqa: E402
-from tests.perception.raycast import cast_depth, set_trunk_pose  # noqa: E402
+from scipy import ndimage  # noqa: E402
+from tests.perception.metrics import camera_footprint, iou, terrain_steppable  # noqa: E402
+from tests.perception.raycast import HEIGHT, WIDTH, cast_depth, set_trunk_pose  # noqa: E402
 from tests.perception.scenes import add_noise  # noqa: E402
 
 from stepstone.perception import (  # noqa: E402
@@ -61,30 +64,36 @@ SPEED_M_S, RATE_HZ, AHEAD_M, SCORE_EVERY = 0.3, 30.0, 0.8, 10
 VARIANTS = ("clean", "noisy")
 
 
-def scores(emap: ElevationMap, terrain: Terrain, x_base: float) -> dict[str, float]:
+def scores(
+    emap: ElevationMap, terrain: Terrain, x_base: float, cams: list, fovy: float
+) -> dict[str, float]:
     """RMSE (mm) and IoUs of one map state (see the module docstring)."""
     snap = emap.snapshot()
     g = snap.geometry
     h = g.resolution_m
     seg = segment_steppable(snap)
     centers = g.centers_xy()
-    inner, union, tol_in, tol_out = union_steppable(terrain, g, (h, 0.05, 0.05 + h, 0.05 - h))
+    truth = terrain_steppable(terrain, g, 0.05)
+    inner = terrain_steppable(terrain, g, h)
+    band = terrain_steppable(terrain, g, 0.05 - h) & ~terrain_steppable(terrain, g, 0.05 + h)
     box = terrain.is_steppable(centers, margin_m=0.05)
-    seen = snap.known.copy()
-    border = round(0.05 / h) + 1  # the margin taken off the window's own edge
-    seen[:border] = seen[-border:] = False
-    seen[:, :border] = seen[:, -border:] = False
+    r = 0.05 / h + 0.5
+    i = np.arange(-int(np.ceil(r)), int(np.ceil(r)) + 1)
+    disc = i[:, None] ** 2 + i[None, :] ** 2 <= r * r
+    seen = ndimage.binary_erosion(
+        camera_footprint(g, cams, fovy, WIDTH, HEIGHT), structure=disc, border_value=0
+    )
     out: dict[str, float] = {}
     for name, region in (
         ("near", seen & (centers[..., 0] <= x_base + AHEAD_M)),
         ("all", seen),
     ):
-        tops = inner & region
+        tops = inner & region & snap.known
         err = snap.height[tops] - terrain.top_height(centers[tops])
         out[f"rmse_{name}"] = 1e3 * float(np.sqrt(np.mean(err**2))) if err.size else np.nan
+        out[f"truth_{name}"] = iou(seg.steppable, truth, region)
         out[f"box_{name}"] = iou(seg.steppable, box, region)
-        out[f"union_{name}"] = iou(seg.steppable, union, region)
-        out[f"tol_{name}"] = iou(seg.steppable, union, region & ~(tol_out & ~tol_in))
+        out[f"tol_{name}"] = iou(seg.steppable, truth, region & ~band)
     return out
 
 
@@ -96,6 +105,8 @@ def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], 
     maps = {v: ElevationMap() for v in VARIANTS}
     times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": [], "points": []}
     acc: dict[str, dict[str, list[float]]] = {v: {} for v in VARIANTS}
+    cams: list = []
+    fovy = float(world.model.cam_fovy[world.model.camera("depth_camera").id])
     n_frames = int(terrain.goal_x / (SPEED_M_S / RATE_HZ)) + 1
     if max_frames > 0:
         n_frames = min(n_frames, max_frames)
@@ -104,6 +115,7 @@ def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], 
         set_trunk_pose(world, (x, 0.0, a1.NOMINAL_STANDING_HEIGHT_M))
         pose = BasePose.from_ground_truth(world.ground_truth().base)
         depth = cast_depth(world)
+        cams.append((depth.cam_pos_world, depth.cam_R_world))
         noisy = add_noise(depth.points_cam, rng, 0.01)
         for v in VARIANTS:
             pts, var = (depth.points_cam, depth.var_range_m2) if v == "clean" else noisy
@@ -120,7 +132,7 @@ def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], 
                 FootholdMap.from_segmentation(segment_steppable(maps[v].snapshot()))
                 times["segment"].append(time.perf_counter() - t3)
             if k % SCORE_EVERY == SCORE_EVERY - 1:
-                for name, value in scores(maps[v], terrain, x).items():
+                for name, value in scores(maps[v], terrain, x, cams, fovy).items():
                     acc[v].setdefault(name, []).append(value)
     return times, acc
 
@@ -143,7 +155,8 @@ def main() -> None:
         for key in all_times:
             all_times[key] += times[key]
         rows.append((kind, len(times["fuse"]), np.median(times["points"]), acc))
-    print("\ntime per frame (ms)      median    p95    min")
+    print(f"\nload average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print("time per frame (ms)      median    p95    min")
     for key, values in all_times.items():
         ms = 1e3 * np.asarray(values)
         print(f"  {key:<22}{np.median(ms):8.2f}{np.percentile(ms, 95):7.2f}{ms.min():7.2f}")
@@ -152,7 +165,7 @@ def main() -> None:
         f"  {'update (transform+fuse)':<22}{np.median(total):8.2f}"
         f"{np.percentile(total, 95):7.2f}{total.min():7.2f}"
     )
-    print("\naccuracy (mean over the walk; RMSE mm; IoU box / union / tolerant)")
+    print("\naccuracy (mean over the walk; RMSE mm; IoU truth / tolerant / per-box)")
     for kind, n, pts, acc in rows:
         print(f"  {kind} ({n} frames, ~{pts:.0f} points/frame)")
         for v in VARIANTS:
@@ -160,8 +173,8 @@ def main() -> None:
             for region in ("near", "all"):
                 print(
                     f"    {v:<6} {region:<5} RMSE {m[f'rmse_{region}']:6.2f}   IoU "
-                    f"{m[f'box_{region}']:.3f} / {m[f'union_{region}']:.3f} / "
-                    f"{m[f'tol_{region}']:.3f}"
+                    f"{m[f'truth_{region}']:.3f} / {m[f'tol_{region}']:.3f} / "
+                    f"{m[f'box_{region}']:.3f}"
                 )
 
 

@@ -184,7 +184,7 @@ class ElevationMap:
             return 0
         cleared = self._grid.move_to(self.window_start_for(pose))
         prev = self._last_pose
-        dist = float(np.linalg.norm(pose.p_world - prev.p_world))
+        dist = math.dist(pose.p_world.tolist(), prev.p_world.tolist())
         cos_angle = 0.5 * (np.trace(prev.R_world_body.T @ pose.R_world_body) - 1.0)
         angle = float(np.arccos(np.clip(cos_angle, -1.0, 1.0)))
         cfg = self.config
@@ -204,12 +204,15 @@ class ElevationMap:
         xyz = cloud.xyz_world
         cfg = self.config
         inside, flat, quadrant = self._grid.locate(xyz)
+        everything = inside.size == len(cloud)  # the usual case: no gathers
+
+        def pick(values: FloatArray) -> FloatArray:
+            return values if everything else values[inside]
+
         if cloud.var_xy_m2 is not None:
             # Only points placed to within a fraction of a cell say where the level is.
-            vague = (
-                cloud.var_xy_m2[inside] > (cfg.quadrant_max_xy_std_cells * cfg.resolution_m) ** 2
-            )
-            quadrant[vague] = 4
+            vague = pick(cloud.var_xy_m2) > (cfg.quadrant_max_xy_std_cells * cfg.resolution_m) ** 2
+            quadrant = np.where(vague, np.uint8(4), quadrant)
         g = self._grid.layers
         layers = CellLayers(
             *(g[n].reshape(-1) for n in _LAYERS),
@@ -217,8 +220,8 @@ class ElevationMap:
         n_acc, n_rej, n_new, n_reinit = fuse_points(
             layers,
             flat,
-            xyz[inside, 2],
-            cloud.var_z_m2[inside],
+            pick(xyz[:, 2]),
+            pick(cloud.var_z_m2),
             quadrant,
             cfg.mahalanobis_gate,
             cfg.reinit_after_frames,

@@ -135,9 +135,10 @@ def fuse_points(
     accepted = innovation * innovation <= gate * (var + layers.variance[cell])  # NaN: False
     # A code per point: accepted, by quadrant (0..3, 4 = position too vague); rejected
     # below the cell (5); rejected above it, or the cell has no data (6).
-    code = 6 - (innovation < 0.0).astype(np.int64)
-    code[accepted] = quadrant[accepted]
-    tally = np.bincount(code * n + cell, minlength=7 * n).reshape(7, n)
+    code = np.where(accepted, quadrant, 6 - (innovation < 0.0).astype(np.int64))
+    key = code * n
+    key += cell
+    tally = np.bincount(key, minlength=7 * n).reshape(7, n)
     n_ok = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
     observed = (n_ok + tally[5] + tally[6]) > 0
     known = np.isfinite(layers.variance)
@@ -196,8 +197,9 @@ def fuse_points(
     info_new = info_old + s_info[upd]
     layers.height[upd] = (hz_old + s_hz[upd]) / info_new
     layers.variance[upd] = np.maximum(1.0 / info_new, min_variance_m2)
-    for q in range(4):
-        layers.quadrants[tally[q] > 0] |= np.uint8(1 << q)
+    bits = (tally[0] > 0).view(np.uint8) | ((tally[1] > 0).view(np.uint8) << 1)
+    bits |= ((tally[2] > 0).view(np.uint8) << 2) | ((tally[3] > 0).view(np.uint8) << 3)
+    layers.quadrants[:] |= bits
     n_acc_cells = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
     layers.n_accepted[:] += n_acc_cells.astype(np.int32)
     layers.n_below[:] += tally[5].astype(np.int32)

@@ -192,14 +192,22 @@ class RollingGrid:
         v = np.floor(xy_world[:, 1] * two_inv).astype(np.int64)
         u -= 2 * a0
         v -= 2 * b0
-        inside = np.flatnonzero((u >= 0) & (u < 2 * nx) & (v >= 0) & (v < 2 * ny))
-        u, v = u[inside], v[inside]
-        quadrant = ((u & 1) + 2 * (v & 1)).astype(np.uint8)
-        a = (u >> 1) + a0 % nx  # in [0, 2 nx): wrap once
-        a -= nx * (a >= nx)
-        b = (v >> 1) + b0 % ny
-        b -= ny * (b >= ny)
-        return inside, a * ny + b, quadrant
+        # One unsigned comparison per axis tests 0 <= u < 2 nx (negatives wrap to huge).
+        ok = u.view(np.uint64) < 2 * nx
+        ok &= v.view(np.uint64) < 2 * ny
+        inside = np.flatnonzero(ok)
+        if inside.size < u.size:
+            u, v = u[inside], v[inside]
+        # Small tables from half-cell index to storage row/column offset and quadrant bit
+        # (in cache): two gathers instead of a chain of whole-array integer operations.
+        half_x, half_y = np.arange(2 * nx), np.arange(2 * ny)
+        row = (((half_x >> 1) + a0) % nx) * ny
+        col = ((half_y >> 1) + b0) % ny
+        flat = row[u]
+        flat += col[v]
+        quadrant = (half_x & 1).astype(np.uint8)[u]
+        quadrant |= (2 * (half_y & 1)).astype(np.uint8)[v]
+        return inside, flat, quadrant
 
     def dense(self, name: str) -> NDArray[Any]:
         """A world-aligned copy (n_x, n_y) of layer ``name`` (index as :attr:`geometry`)."""

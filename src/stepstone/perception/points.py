@@ -195,23 +195,37 @@ def camera_points_to_world(
         raise SensorError("var_range_m2 must be >= 0 (a variance along the ray, m²)")
     R_wc = pose.R_world_body @ extrinsics.R_body_cam
     p_wc = pose.R_world_body @ extrinsics.p_body_cam + pose.p_world
-    ray_world = c @ R_wc.T
-    w = ray_world + p_wc
-    dist2 = np.einsum("ij,ij->i", c, c)
+    # Row by row on the (3, N) transpose: long contiguous loops instead of numpy's slow
+    # broadcasting over rows of 3; the result is the (N, 3) view of a (3, N) array.
+    ct = np.ascontiguousarray(c.T)
+    cx, cy, cz = ct
+    wt = np.empty_like(ct)
+    for i in range(3):
+        r = R_wc[i]
+        np.multiply(cx, r[0], out=wt[i])
+        wt[i] += r[1] * cy
+        wt[i] += r[2] * cz
+    ray_z = wt[2].copy()  # the viewing ray's world z component (before the offset)
+    for i in range(3):
+        wt[i] += p_wc[i]
+    dist2 = cx * cx
+    dist2 += cy * cy
+    dist2 += cz * cz
     if dist2.size and dist2.min() <= 0.0:
         raise SensorError("points_cam contains a point at the camera centre (range 0)")
-    uz2 = ray_world[:, 2] ** 2 / dist2
+    uz2 = ray_z
+    uz2 *= ray_z
+    uz2 /= dist2
     var = uz2 * var_r
-    var_xy = (1.0 - uz2) * var_r  # the along-ray noise's horizontal part
+    var_xy = var_r - var  # (1 - uz²) σ²: the along-ray noise's horizontal part
     cov = pose.covariance
     if np.any(cov):
-        lever = w - pose.p_world if robot_centric else w
-        jac = np.zeros((c.shape[0], 6))
-        jac[:, 0] = -lever[:, 1]
-        jac[:, 1] = lever[:, 0]
-        if not robot_centric:
-            jac[:, 5] = -1.0
-        var = var + np.einsum("ni,ij,nj->n", jac, cov, jac)
-    # A point straight along a horizontal ray has no height noise from range; keep it
-    # strictly positive so the Kalman information 1/σ² stays finite.
+        # J Σ Jᵀ for J = (-l_y, l_x, 0, 0, 0, j5) with the lever arm l, written out.
+        lx = wt[0] - pose.p_world[0] if robot_centric else wt[0]
+        ly = wt[1] - pose.p_world[1] if robot_centric else wt[1]
+        var_pose = cov[0, 0] * ly * ly - 2.0 * cov[0, 1] * lx * ly + cov[1, 1] * lx * lx
+        if not robot_centric:  # j5 = -1
+            var_pose += 2.0 * (cov[0, 5] * ly - cov[1, 5] * lx) + cov[5, 5]
+        var = var + var_pose
+    w = wt.T
     return PointCloud._trusted(w, np.maximum(var, 1e-12), var_xy)
