@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, StepstoneError
+from stepstone.errors import ConfigError, StepstoneError, check_choice
 from stepstone.library.build_tasks import Attempt, GaitTask, TaskResult
-from stepstone.library.executors import make_executor
+from stepstone.library.executors import EXECUTORS, make_executor
 from stepstone.library.grid import Key, LibraryGrid
 from stepstone.library.model_hash import model_hash
 from stepstone.library.trot_layout import TrotNlpConfig
@@ -265,6 +265,9 @@ def build_library(
 ) -> BuildReport:
     """Solve (or resume) every gait of ``grid``; ``progress(done, total, record)`` is
     called as each gait finishes."""
+    check_choice("executor", executor, EXECUTORS)
+    if workers < 1:
+        raise ConfigError(f"workers={workers}: need at least 1")
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     cache = BuildCache(cache_dir, grid, config)
