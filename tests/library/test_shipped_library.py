@@ -87,3 +87,19 @@ def test_rebuilt_sub_grid_matches_the_shipped_gaits(
         np.testing.assert_allclose(mine.coeffs, theirs.coeffs, atol=1e-5)
         worst = max(worst, float(np.abs(mine.coeffs - theirs.coeffs).max()))
     print(f"largest coefficient difference rebuilt vs shipped: {worst:.1e}")
+
+
+def test_shipped_gaits_replay_in_mujoco(shipped: GaitLibrary) -> None:
+    """A sample of shipped gaits (the stored float32 node trajectories) replayed with their
+    torques: within :class:`ReplayTolerance` (all 625: ``benchmarks/library_replay.py``)."""
+    from stepstone.library import ReplayTolerance, replay_gait
+
+    sample = [((0.0, 0.0), (0.0, 0.0)), ((0.2, 0.2), (0.2, 0.2)), ((-0.2, -0.2), (-0.2, -0.2))]
+    sample += [((0.1, -0.1), (0.0, 0.2)), ((0.2, 0.0), (-0.1, 0.1))]
+    for l0, l1 in sample:
+        key = shipped.grid.key_of(l0, l1)
+        assert key is not None
+        result = replay_gait(shipped.nodes(key))
+        print(shipped.grid.name(key), result.failures(ReplayTolerance()) or "pass")
+        assert result.passed(), result.failures()
+        assert result.displacement_m == pytest.approx(shipped.gait(key).delta_m, abs=1e-6)
