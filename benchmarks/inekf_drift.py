@@ -22,7 +22,7 @@ import numpy as np
 
 from stepstone.control import so3
 from stepstone.control.trot import TrotController, TrotControllerConfig
-from stepstone.estimation.base_estimator import BaseStateEstimator
+from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings
@@ -33,9 +33,9 @@ from stepstone.terrain import TerrainConfig, make_terrain
 class EstimatingController:
     """Runs the trot on ground truth and the estimator beside it, recording both."""
 
-    def __init__(self, trot: TrotController) -> None:
+    def __init__(self, trot: TrotController, config: BaseEstimatorConfig | None = None) -> None:
         self.trot = trot
-        self.estimator = BaseStateEstimator()
+        self.estimator = BaseStateEstimator(config)
         self.rows: list[tuple[float, FloatArray, FloatArray, float]] = []
         self.nees: list[float] = []
 
@@ -64,12 +64,14 @@ class EstimatingController:
         return self.trot.step(t_s, readings)
 
 
-def run(command: VelocityCommand, seconds: float) -> dict[str, float]:
+def run(
+    command: VelocityCommand, seconds: float, config: BaseEstimatorConfig | None = None
+) -> dict[str, float]:
     world = World(
         make_terrain(TerrainConfig(kind="flat", seed=0, flat_length_m=40.0)),
         WorldConfig(oracle=True),
     )
-    ctrl = EstimatingController(TrotController(TrotControllerConfig(command=command)))
+    ctrl = EstimatingController(TrotController(TrotControllerConfig(command=command)), config)
     t0 = time.perf_counter()
     result = run_trial(world, ctrl, RunConfig(duration_s=seconds, record=False))
     wall = time.perf_counter() - t0

@@ -65,3 +65,7 @@ def test_update_before_reset_and_bad_config() -> None:
         BaseStateEstimator().update(_world().readings())
     with pytest.raises(ConfigError, match="encoder_std_rad"):
         BaseEstimatorConfig(encoder_std_rad=-1.0)
+    with pytest.raises(ConfigError, match="settle_s"):
+        BaseEstimatorConfig(settle_s=-0.1)
+    with pytest.raises(ConfigError, match="settle_slip_noise_density"):
+        BaseEstimatorConfig(settle_slip_noise_density=float("nan"))

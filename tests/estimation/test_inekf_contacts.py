@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stepstone.errors import SensorError
 from stepstone.estimation import BaseEstimate, ImuSample, InEKFConfig, InvariantEKF, LegMeasurement
 from tests.estimation.inekf_sim import FEET_BODY, G_WORLD
 
@@ -184,3 +185,19 @@ def test_static_robot_with_noisy_imu_stays_within_a_few_mm(seed: int) -> None:
     for k in range(10_000):
         blind.propagate(ImuSample(gyro[k], accel[k], dt))
     assert np.linalg.norm(blind.estimate().p_world - P0_WORLD) > 0.05
+
+
+def test_add_foot_noise_grows_only_the_feet_in_the_state() -> None:
+    ekf = _filter()
+    ekf.propagate(_stand_imu())
+    ekf.correct(_legs(1, 0, 0, 1))  # FR and RL in the state
+    before = ekf.full_covariance
+    ekf.add_foot_noise(np.array([1e-6, 5e-6, 7e-6, 0.0]))  # FL is not in the state
+    after = ekf.full_covariance
+    expected = before.copy()
+    expected[_foot_block(0), _foot_block(0)] += 1e-6 * np.eye(3)
+    np.testing.assert_allclose(after, expected, rtol=0.0, atol=1e-18)
+    with pytest.raises(SensorError, match="var_m2"):
+        ekf.add_foot_noise(np.array([1e-6, 0.0, 0.0]))
+    with pytest.raises(SensorError, match="var_m2"):
+        ekf.add_foot_noise(np.array([-1e-6, 0.0, 0.0, 0.0]))

@@ -16,6 +16,15 @@ With ``rolling_feet`` the estimator integrates that displacement Δ_i since each
 touchdown (from the gyro, the leg's joint rates and the estimated attitude) and reports
 the stationary point, centre − Δ_i, to the filter.  The foot-slip noise default is
 raised to 0.05 m/s/√Hz for what rolling and contact compliance still leave.
+
+**Settling feet.** MuJoCo's contacts are soft: a foot that lands at ~0.5 m/s sinks about
+4 mm into the ground in the first 15 ms after its contact switch fires and comes back
+over the next ~60 ms (measured on the 0.5 m/s flat trot, ``tests/estimation/
+test_inekf_mujoco_nees.py``); a stationary-foot model that trusts it at once reads that
+as trunk motion (±40 mm/s of vertical velocity error at every touchdown). With
+``settle_s > 0`` a foot in its first ``settle_s`` of contact gets the extra slip density
+``settle_slip_noise_density`` (:meth:`InvariantEKF.add_foot_noise`), so the filter lets
+it move and leans on the settled feet.
 """
 
 from __future__ import annotations
@@ -50,10 +59,14 @@ class BaseEstimatorConfig:
     encoder_std_rad: float = 2e-3
     min_foot_std_m: float = 2e-3
     rolling_feet: bool = True
+    settle_s: float = 0.0
+    settle_slip_noise_density: float = 0.05
 
     def __post_init__(self) -> None:
         check_range("encoder_std_rad", self.encoder_std_rad, 0.0, 0.5)
         check_range("min_foot_std_m", self.min_foot_std_m, 0.0, 0.5)
+        check_range("settle_s", self.settle_s, 0.0, 1.0)
+        check_range("settle_slip_noise_density", self.settle_slip_noise_density, 0.0, 10.0)
 
 
 class BaseStateEstimator:
@@ -66,6 +79,7 @@ class BaseStateEstimator:
         self._t_last = 0.0
         self._roll_world = np.zeros((4, 3))  # rolling displacement since touchdown, m
         self._was_contact = np.zeros(4, dtype=bool)
+        self._contact_age_s = np.zeros(4)  # time since each foot's touchdown
 
     def reset(self, initial: BaseState, t_s: float) -> None:
         """Start the filter at a known pose (e.g. the spawn pose on the start platform)."""
@@ -83,6 +97,7 @@ class BaseStateEstimator:
         self._t_last = t_s
         self._roll_world[:] = 0.0
         self._was_contact[:] = False
+        self._contact_age_s[:] = 0.0
 
     def update(self, readings: SensorReadings) -> BaseEstimate:
         """Propagate with the IMU over the time since the last reading, then correct."""
@@ -93,6 +108,14 @@ class BaseStateEstimator:
             self._ekf.propagate(ImuSample(readings.gyro_body, readings.accel_body, dt))
             self._t_last = readings.t_s
         q, contact = readings.q_joints, readings.foot_contact
+        cfg = self.config
+        if cfg.settle_s > 0.0 and dt > 0.0:
+            settling = self._was_contact & (self._contact_age_s < cfg.settle_s)
+            if settling.any():
+                self._ekf.add_foot_noise(settling * (cfg.settle_slip_noise_density**2 * dt))
+        self._contact_age_s = np.where(
+            contact & self._was_contact, self._contact_age_s + max(dt, 0.0), 0.0
+        )
         J = self._kin.foot_jacobians_body(q)
         cov = foot_covariance_from_encoders(J, self.config.encoder_std_rad)
         cov = cov + (self.config.min_foot_std_m**2) * np.eye(3)

@@ -39,7 +39,7 @@ keep BLAS single-threaded (``OPENBLAS_NUM_THREADS=1``): threads only slow tiny m
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dpotrf, dtrtri
 
 from stepstone.errors import ConfigError, SensorError
@@ -163,6 +163,19 @@ class InvariantEKF:
         u = integration_matrix(w * dt, imu.accel_body - self._ba, dt)
         x[:, :5] = x[:, :5] @ u + lay.gravity_step
         self._t += dt
+
+    def add_foot_noise(self, var_m2: ArrayLike) -> None:
+        """Add ``var_m2[leg]`` (m², one per leg, >= 0) times I to the position-error
+        covariance of each foot in the state: extra slip of that foot over the last step
+        (e.g. a foot still settling into a compliant contact after touchdown). Legs not in
+        the state are ignored."""
+        var = np.asarray(var_m2, dtype=np.float64)
+        if var.shape != (N_LEGS,) or not np.isfinite(var).all() or var.min() < 0.0:
+            raise SensorError(f"var_m2 must be {N_LEGS} finite variances >= 0, got {var!r}")
+        for j, leg in enumerate(self._feet):
+            if var[leg] > 0.0:
+                i = _NAV + 3 * j
+                self._P[i : i + 3, i : i + 3] += var[leg] * np.eye(3)
 
     def correct(self, legs: LegMeasurement) -> None:
         """Apply one kinematic reading: drop ended contacts, update, then add new contacts."""
