@@ -6,8 +6,11 @@ QS problems), then replays the recorded sequence in order through a fresh instan
 MPC, several times (so warm starts behave as in closed loop), and prints the median and
 99th percentile of the QP solve time and of the full update (linearise + update + solve),
 in µs, OSQP's iteration count, the fallbacks, the GVMPC/convex ratio, and the QS/DS
-medians separately, beside the targets and an outside reference. BLAS is pinned to one
-thread before numpy loads.
+medians separately, beside the targets and an outside reference; then the solution
+quality: the step-0 forces against the same QPs solved to eps 1e-9. GVMPC's per-pattern
+OSQP problems are set up before timing (``Gvmpc.prepare`` with the trot's nominal
+patterns, as ``TrotController`` does at construction); its one-time scaling is computed
+in the first timed call. BLAS is pinned to one thread before numpy loads.
 
     python benchmarks/mpc_speed.py [--seconds 5] [--repeats 10] [--quick]
 """
@@ -35,7 +38,11 @@ from stepstone.control.body_model import a1_single_body  # noqa: E402
 from stepstone.control.convex_mpc import ConvexMpc  # noqa: E402
 from stepstone.control.gvmpc import Gvmpc  # noqa: E402
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc  # noqa: E402
-from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
+from stepstone.control.trot import (  # noqa: E402
+    TrotController,
+    TrotControllerConfig,
+    nominal_contact_patterns,
+)
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
 from stepstone.provenance import source_fingerprint  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
@@ -59,6 +66,7 @@ class Samples:
     qs: list[bool] = field(default_factory=list)
     fallbacks: list[int] = field(default_factory=list)  # per replay
     statuses: dict[str, int] = field(default_factory=dict)
+    forces: list[np.ndarray] = field(default_factory=list)  # first replay, step 0 (4, 3)
 
 
 def record_problems(
@@ -108,11 +116,14 @@ def mpc_factories(config: MpcConfig) -> dict[str, Callable[[], StanceMpc]]:
 
 
 def instrument(mpc: StanceMpc, iters: list[int], osqp_s: list[float]) -> None:
-    """Wrap the MPC's OSQP solver so each OSQP solve appends its iterations and own time.
+    """Wrap the convex MPC's OSQP solver so each OSQP solve appends its iterations and own
+    time (a convex call that retries cold solves twice; the two are summed by the caller).
 
-    Both MPCs keep their solver in ``_solver`` (private; a benchmark may peek). A convex
-    call that retries cold solves twice; the two are summed by the caller.
+    GVMPC keeps one OSQP problem per contact pattern and calls the compiled solver
+    directly; its figures are read after each call instead (:func:`gvmpc_osqp_info`).
     """
+    if isinstance(mpc, Gvmpc):
+        return
     solver = getattr(mpc, "_solver", None)
     if solver is None:
         return
@@ -127,23 +138,84 @@ def instrument(mpc: StanceMpc, iters: list[int], osqp_s: list[float]) -> None:
     setattr(solver, "solve", counting_solve)  # noqa: B010
 
 
+def gvmpc_osqp_info(mpc: Gvmpc) -> tuple[int, float] | None:
+    """(iterations, OSQP's own solve_time) of GVMPC's last solve (private peek)."""
+    qp = getattr(mpc, "_current", None)
+    raw = getattr(qp, "_raw", None)
+    if raw is None:
+        return None
+    return int(raw.info.iter), float(raw.info.solve_time)
+
+
+def prepare(mpc: StanceMpc, problems: list[MpcProblem]) -> None:
+    """Set up GVMPC's per-pattern OSQP problems before timing, as the trot controller does
+    at construction (``TrotController`` prepares the gait's nominal patterns)."""
+    if isinstance(mpc, Gvmpc):
+        mpc.prepare(nominal_contact_patterns(TrotControllerConfig()))
+        mpc.prepare(p.contact for p in problems[:1])
+
+
 def replay(make: Callable[[], StanceMpc], problems: list[MpcProblem], out: Samples) -> None:
     """One in-order pass of ``problems`` through a fresh MPC; append the figures to ``out``."""
     mpc = make()
     iters: list[int] = []
     osqp_s: list[float] = []
     instrument(mpc, iters, osqp_s)
+    prepare(mpc, problems)
     gc.collect()
     for problem in problems:
         n_before = len(iters)
         sol = mpc.solve(problem)
+        if isinstance(mpc, Gvmpc):
+            info = gvmpc_osqp_info(mpc) if sol.fallback is None else None
+            iters.append(sol.iterations or 0)
+            osqp_s.append(info[1] if info is not None else float("nan"))
         out.solve_s.append(sol.solve_time_s)
         out.update_s.append(sol.update_time_s)
         out.iters.append(sum(iters[n_before:]))
         out.osqp_s.append(sum(osqp_s[n_before:]))
         out.qs.append(bool(np.all(problem.contact[0])))
         out.statuses[sol.status] = out.statuses.get(sol.status, 0) + 1
+        if len(out.forces) < len(problems):
+            out.forces.append(sol.forces_world)
     out.fallbacks.append(mpc.fallback_count)
+
+
+def tight_forces(make: Callable[[], StanceMpc], problems: list[MpcProblem]) -> np.ndarray:
+    """Step-0 forces (n, 4, 3) of each problem solved to eps 1e-9 by ``make()`` (the
+    reference of the solution-quality table)."""
+    mpc = make()
+    out = []
+    for p in problems:
+        sol = mpc.solve(p)
+        out.append(sol.forces_world if sol.fallback is None else np.full((4, 3), np.nan))
+    return np.array(out)
+
+
+def tight_factories(config: MpcConfig) -> dict[str, Callable[[], StanceMpc]]:
+    """The MPCs of :func:`mpc_factories` at OSQP eps 1e-9 (same QPs, solved tightly)."""
+    tight = replace(config, solver_eps=1e-9, solver_max_iter=1_000_000)
+    out = mpc_factories(tight)
+    params = a1_single_body().params
+    settings = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 1_000_000}
+    out["convex"] = partial(ConvexMpc, config, params, osqp_settings=settings)
+    out[CONVEX_SAME_EPS] = out["convex"]
+    return out
+
+
+def print_quality(results: dict[str, Samples], tight: dict[str, np.ndarray]) -> None:
+    """Solution quality: step-0 force error against the same QP solved to eps 1e-9."""
+    print()
+    print("Solution quality: max over feet and axes of |λ_0 − λ_0(eps 1e-9)|, N, first replay")
+    head = f"{'MPC':<24}{'median':>9}{'p99':>9}{'max':>9}"
+    print(head)
+    print("-" * len(head))
+    for name, s in results.items():
+        err = np.abs(np.array(s.forces) - tight[name]).max(axis=(1, 2))
+        print(
+            f"{name:<24}{np.nanmedian(err):>9.4f}{np.nanpercentile(err, 99):>9.3f}"
+            f"{np.nanmax(err):>9.3f}"
+        )
 
 
 def _us(values: list[float] | np.ndarray, q: float) -> float:
@@ -286,6 +358,10 @@ def main() -> None:
             replay(make, problems, results[name])
     print(f"[replays took {time.perf_counter() - t1:.1f} s]")
     print_report(results, len(problems), n_qs, repeats, config.solver_eps)
+    t2 = time.perf_counter()
+    tight = {name: tight_forces(make, problems) for name, make in tight_factories(config).items()}
+    print_quality(results, tight)
+    print(f"[tight solves took {time.perf_counter() - t2:.1f} s]")
     if source_fingerprint() != fingerprint:
         print(f"WARNING: the stepstone sources changed during the run (now {source_fingerprint()})")
 

@@ -123,7 +123,9 @@ def test_last_good_solution_is_reused_when_the_contacts_match(params: RigidBodyP
     problem = _random_problem(rng)
     mpc = Gvmpc(MpcConfig(), params)
     good = mpc.solve(problem)
-    mpc._solver.update_settings(max_iter=1)  # starve the next solve
+    solver = mpc._solver  # the OSQP problem of this contact pattern
+    assert solver is not None
+    solver.update_settings(max_iter=1)  # starve the next solve
     moved = RigidBodyState(
         problem.state.p_world + 0.05, problem.state.v_world, np.eye(3), np.zeros(3)
     )

@@ -181,11 +181,12 @@ def rotation_blocks(
     w = np.asarray(omega_body, dtype=np.float64)
     dR, J_r = so3_batch.exp_and_right_jacobian(dt * w)
     dRt = np.swapaxes(dR, -1, -2)
-    out = np.zeros((w.shape[0], 6, 6))
+    out = np.empty((w.shape[0], 6, 6))
     out[:, 0:3, 0:3] = dRt
+    out[:, 3:6, 0:3] = 0.0
     if form == "exact":
         out[:, 0:3, 3:6] = dt * J_r
-        momentum = np.einsum("nij,jk,nk->ni", dRt, inertia, w)
+        momentum = (dRt @ (w @ inertia.T)[:, :, None])[:, :, 0]  # ΔRᵀ I ω
         out[:, 3:6, 3:6] = inertia_inv @ (dt * so3_batch.hat(momentum) @ J_r + dRt @ inertia)
     elif form == "paper":
         out[:, 0:3, 3:6] = dt * dRt

@@ -119,6 +119,7 @@ class MpcSolution:
     forces_world: (4, 3) ground-reaction forces on the feet (zero for feet in swing).
     status: OSQP's status string, or the fallback used ("last_good", "static").
     solve_time_s: the QP solve alone; update_time_s: linearise + update + solve.
+    iterations: the solver's iteration count (None where the MPC does not report it).
     """
 
     forces_world: FloatArray
@@ -127,6 +128,7 @@ class MpcSolution:
     update_time_s: float
     fallback: str | None = None
     predicted: FloatArray | None = field(default=None, repr=False)  # (N+1, 12) error states
+    iterations: int | None = None  # OSQP iterations of the solve, where the MPC reports them
 
 
 class StanceMpc(Protocol):

@@ -17,20 +17,30 @@ _SMALL = 1e-4  # rad: below this, Taylor series to machine precision
 _NEAR_PI = np.pi - 1e-3
 
 
+# hat(v) = v @ _HAT_GENERATORS, reshaped: one matrix product instead of six assignments.
+_HAT_GENERATORS = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ]
+)
+_EYE3 = np.eye(3)
+
+
 def hat(v: FloatArray) -> FloatArray:
-    """(n, 3) -> (n, 3, 3) skew matrices."""
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+    """(n, 3) -> (n, 3, 3) skew matrices (any leading shape)."""
+    return np.asarray(v @ _HAT_GENERATORS).reshape(*v.shape[:-1], 3, 3)
 
 
 def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """sin(t)/t, (1 - cos t)/t^2, (t - sin t)/t^3 with series for small t."""
+    t2 = theta * theta
+    if theta.size and float(theta.min()) >= _SMALL:  # the common case: no series needed
+        s = np.sin(theta)
+        return s / theta, (1.0 - np.cos(theta)) / t2, (theta - s) / (t2 * theta)
     small = theta < _SMALL
     t = np.where(small, 1.0, theta)
-    t2 = theta * theta
     a = np.where(small, 1.0 - t2 / 6.0, np.sin(t) / t)
     b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(t)) / (t * t))
     c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - np.sin(t)) / (t * t * t))
@@ -55,28 +65,29 @@ def right_jacobian(phi: FloatArray) -> FloatArray:
 
 def exp_and_right_jacobian(phi: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``(exp(phi), J_r(phi))`` sharing one Rodrigues evaluation (the MPC needs both)."""
-    theta = np.linalg.norm(phi, axis=-1)
+    theta = np.sqrt(np.einsum("...i,...i->...", phi, phi))
     a, b, c = _coefficients(theta)
     K = hat(phi)
     K2 = K @ K
-    eye = np.eye(3)
-    bK = b[..., None, None] * K
-    cK2 = c[..., None, None] * K2
-    return eye + a[..., None, None] * K + b[..., None, None] * K2, eye - bK + cK2
+    b = b[..., None, None]
+    return _EYE3 + a[..., None, None] * K + b * K2, _EYE3 - b * K + c[..., None, None] * K2
 
 
 def log(R: FloatArray) -> FloatArray:
     """(n, 3, 3) -> (n, 3) rotation vectors; near pi it defers to the scalar ``so3.log``."""
     cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     theta = np.arccos(cos)
-    skew = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-        axis=-1,
-    )
+    W = R - np.swapaxes(R, -1, -2)
+    skew = W[..., [2, 0, 1], [1, 2, 0]]  # (R − Rᵀ)^∨ = 2 sin θ · axis
     small = theta < _SMALL
-    t = np.where(small, 1.0, theta)
-    scale = np.where(small, 0.5 + theta * theta / 12.0, t / (2.0 * np.sin(np.minimum(t, _NEAR_PI))))
+    if not small.any():
+        scale = theta / (2.0 * np.sin(np.minimum(theta, _NEAR_PI)))
+    else:
+        t = np.where(small, 1.0, theta)
+        exact = t / (2.0 * np.sin(np.minimum(t, _NEAR_PI)))
+        scale = np.where(small, 0.5 + theta * theta / 12.0, exact)
     out = scale[..., None] * skew
-    for i in np.flatnonzero(theta > _NEAR_PI):
-        out[i] = so3.log(R[i])
+    if float(theta.max(initial=0.0)) > _NEAR_PI:
+        for i in np.flatnonzero(theta > _NEAR_PI):
+            out[i] = so3.log(R[i])
     return out

@@ -45,7 +45,7 @@ from stepstone.planning.nominal_reference import (
 )
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
-from stepstone.sim.types import BaseState, FloatArray, SensorReadings
+from stepstone.sim.types import BaseState, BoolArray, FloatArray, SensorReadings
 
 MPC_KINDS = ("gvmpc", "convex")
 
@@ -61,6 +61,19 @@ def make_mpc(kind: str, config: MpcConfig) -> StanceMpc:
     from stepstone.control.convex_mpc import ConvexMpc
 
     return ConvexMpc(config, params)
+
+
+def nominal_contact_patterns(config: TrotControllerConfig) -> list[BoolArray]:
+    """The distinct (N, 4) contact schedules the trot hands its MPC over one gait period,
+    sampled at the MPC rate (early touchdowns add a few more at run time)."""
+    schedule = TrotSchedule(config.trot)
+    mc = config.mpc_config
+    n = max(1, round(schedule.period_s / config.mpc_period_s))
+    seen: dict[bytes, BoolArray] = {}
+    for i in range(n):
+        c = schedule.horizon_contacts(i * config.mpc_period_s, mc.horizon, mc.dt_s)
+        seen.setdefault(c.tobytes(), c)
+    return list(seen.values())
 
 
 @dataclass(frozen=True)
@@ -100,6 +113,9 @@ class TrotController:
         self.name = f"trot-{cfg.mpc}"
         self.mpc = make_mpc(cfg.mpc, cfg.mpc_config)
         self.schedule = TrotSchedule(cfg.trot)
+        prepare = getattr(self.mpc, "prepare", None)
+        if prepare is not None:  # GVMPC: set up the gait's QP patterns now, not mid-trot
+            prepare(nominal_contact_patterns(cfg))
         self.reference = NominalReference(
             ReferenceConfig(
                 horizon=cfg.mpc_config.horizon,
