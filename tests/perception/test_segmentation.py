@@ -152,6 +152,37 @@ def test_steps_pits_and_holes() -> None:
 
 
 @pytest.mark.parametrize(
+    ("bits", "kept_below", "kept_above"),
+    [
+        (3, 15, 24),  # drop in the y- half: the +y side's edge is at most at the centre
+        (12, 16, 25),  # drop in the y+ half
+        (15, 16, 24),  # both halves: from the centre
+        (0, 16, 24),  # not known: from the centre
+    ],
+)
+def test_the_margin_is_measured_from_the_drop_inside_a_slot_cell(
+    bits: int, kept_below: int, kept_above: int
+) -> None:
+    """A slot narrower than a cell along row y = 20 of a flat 40 x 40 map; with the 4-cell
+    (5 cm) margin, rows within 4 cells of the drop's part of the slot cells are removed."""
+    n = 40
+    z = np.zeros((n, n))
+    known = np.ones((n, n), dtype=bool)
+    drop = np.zeros((n, n))
+    n_below = np.zeros((n, n), np.int32)
+    below_q = np.zeros((n, n), np.uint8)
+    drop[:, 20], n_below[:, 20], below_q[:, 20] = 0.5, 10, bits
+    g = GridGeometry((0.0, 0.0), H, (n, n))
+    var = np.full((n, n), 1e-6)
+    snap = ElevationSnapshot(g, z, var, known, known, drop, n_below, below_q)
+    step = segment_steppable(snap).steppable[20]  # a column across the slot
+    rows = np.flatnonzero(step)
+    assert not step[kept_below + 1 : kept_above].any()
+    assert step[kept_below] and step[kept_above]
+    assert rows.min() >= 4 and rows.max() <= n - 5  # the window's own edge
+
+
+@pytest.mark.parametrize(
     "kwargs",
     [
         {"margin_m": -0.01},

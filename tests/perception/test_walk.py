@@ -18,6 +18,12 @@ behind; farther cells have been seen only from afar). Cells of the region the ma
 know count: unknown is never steppable. "Tolerant" scores also ignore the cells whose
 centre is within one cell of the true boundary, whose answer depends on where an edge
 falls inside a cell.
+
+Measured (seed 0, strict IoU aligned / staggered / random): noise-free 1.000 / 0.992 /
+1.000, default noise 0.964 / 0.972 / 0.963, with 5 % outliers 0.919 / 0.920 / 0.974. What
+is left are rows of cells whose centre lies within a fraction of a millimetre of the true
+margin boundary (a stone edge that falls next to a cell centre: resolved only to the
+noise, or, noise-free, to where the rays happened to land).
 """
 
 from __future__ import annotations

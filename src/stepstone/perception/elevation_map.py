@@ -114,7 +114,9 @@ class ElevationSnapshot:
     bool: the points the cell accepted span a box around its centre (the cell's level is
     the level *at* its centre, not only somewhere in the cell), and ``drop_fraction``:
     the fraction of its points that fell below its level, of ``n_below`` points (0
-    without data; see :mod:`stepstone.perception.fusion`)."""
+    without data; see :mod:`stepstone.perception.fusion`), and ``below_quadrants``
+    (uint8 bits 0-3: the quadrants x-y-, x+y-, x-y+, x+y+ around the centre that hold
+    such points; bit 4: one too vaguely placed to tell; ``None``: not recorded)."""
 
     geometry: GridGeometry
     height: FloatArray
@@ -123,6 +125,7 @@ class ElevationSnapshot:
     covers_center: BoolArray
     drop_fraction: FloatArray
     n_below: NDArray[np.int32]
+    below_quadrants: NDArray[np.uint8] | None = None
 
     def height_at(self, xy_world: ArrayLike) -> FloatArray:
         """Height (...) at world points (..., 2), m; NaN where unknown or off the grid."""
@@ -130,10 +133,19 @@ class ElevationSnapshot:
 
 
 _FORGET = {"height": np.nan, "streak": 0, "above_streak": 0, "quadrants": 0}
-_FORGET |= {"n_accepted": 0, "n_below": 0}
+_FORGET |= {"n_accepted": 0, "n_below": 0, "below_quadrants": 0}
 
 
-_LAYERS = ("height", "variance", "streak", "above_streak", "quadrants", "n_accepted", "n_below")
+_LAYERS = (
+    "height",
+    "variance",
+    "streak",
+    "above_streak",
+    "quadrants",
+    "n_accepted",
+    "n_below",
+    "below_quadrants",
+)
 
 
 class ElevationMap:
@@ -149,6 +161,7 @@ class ElevationMap:
             "quadrants": (np.uint8, 0),
             "n_accepted": (np.int32, 0),
             "n_below": (np.int32, 0),
+            "below_quadrants": (np.uint8, 0),
         }
         self._grid = RollingGrid(self.config.resolution_m, self.config.shape, layers)
         self._last_pose: BasePose | None = None
@@ -193,9 +206,10 @@ class ElevationMap:
         if noise > 0.0:
             var += noise  # inf stays inf
             forget = var > cfg.max_variance_m2
-            var[forget] = np.inf
-            for name, fill in _FORGET.items():
-                self._grid.layers[name][forget] = fill
+            if forget.any():  # rare: only cells left unobserved for a long walk
+                var[forget] = np.inf
+                for name, fill in _FORGET.items():
+                    self._grid.layers[name][forget] = fill
         self._last_pose = pose
         return cleared
 
@@ -261,7 +275,10 @@ class ElevationMap:
         n_acc = self._grid.dense("n_accepted").astype(np.float64)
         n_below = np.asarray(self._grid.dense("n_below"), dtype=np.int32)
         drop = n_below / np.maximum(n_acc + n_below, 1.0)
+        below_q = np.asarray(self._grid.dense("below_quadrants"), dtype=np.uint8)
         known = np.isfinite(variance)
-        for arr in (height, variance, known, covers, drop, n_below):
+        for arr in (height, variance, known, covers, drop, n_below, below_q):
             arr.setflags(write=False)
-        return ElevationSnapshot(self.geometry, height, variance, known, covers, drop, n_below)
+        return ElevationSnapshot(
+            self.geometry, height, variance, known, covers, drop, n_below, below_q
+        )

@@ -5,7 +5,10 @@ without data), a rejection ``streak``, ``quadrants``: 4 bits saying in which qua
 around the cell centre (x-y-, x+y-, x-y+, x+y+) it has accepted points, and the counts of
 points it accepted and of points it rejected *below* its height since it was seeded
 (a cell where many points fall below its level holds a drop: a slot narrower than a
-cell, or a stone's edge; :mod:`stepstone.perception.segmentation` uses both). A point
+cell, or a stone's edge; :mod:`stepstone.perception.segmentation` uses both), and
+(``below_quadrants``, optional) 4 bits saying in which quadrants some frame put at least
+``MIN_BELOW`` such points below it (where inside the cell the drop is), plus a bit for
+"one too vaguely placed to tell". A point
 of height ``z`` and variance ``σ²`` updates it as in Fankhauser et al. 2014/2018:
 
     h⁺ = (σ²_p z + σ² h) / (σ²_p + σ²),     σ⁺² = σ²_p σ² / (σ²_p + σ²).
@@ -44,6 +47,7 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+MIN_BELOW = 3
 BoolArray = NDArray[np.bool_]
 
 
@@ -71,6 +75,7 @@ class CellLayers:
     quadrants: NDArray[np.uint8]
     n_accepted: NDArray[np.int32]
     n_below: NDArray[np.int32]
+    below_quadrants: NDArray[np.uint8] | None = None
 
 
 def group_by_cell(cell: IntArray, z: FloatArray) -> tuple[IntArray, IntArray]:
@@ -134,18 +139,21 @@ def fuse_points(
     innovation = z - layers.height[cell]  # NaN for cells without data
     accepted = innovation * innovation <= gate * (var + layers.variance[cell])  # NaN: False
     # A code per point: accepted, by quadrant (0..3, 4 = position too vague); rejected
-    # below the cell (5); rejected above it, or the cell has no data (6).
-    code = np.where(accepted, quadrant, 6 - (innovation < 0.0).astype(np.int64))
-    key = code * n
+    # below the cell, by quadrant (5..9); rejected above it, or the cell has no data (10).
+    below = np.where(innovation < 0.0, quadrant + np.uint8(5), np.uint8(10))
+    code = np.where(accepted, quadrant, below)  # uint8: cheap to build
+    key = code.astype(np.int64)
+    key *= n
     key += cell
-    tally = np.bincount(key, minlength=7 * n).reshape(7, n)
-    n_ok = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
-    observed = (n_ok + tally[5] + tally[6]) > 0
+    tally = np.bincount(key, minlength=11 * n).reshape(11, n)
+    n_ok = tally[:5].sum(axis=0)
+    n_below = tally[5:10].sum(axis=0)
+    observed = (n_ok + n_below + tally[10]) > 0
     known = np.isfinite(layers.variance)
     new = observed & ~known
     streak = layers.streak
-    streak[observed] = np.where(n_ok[observed] > 0, 0, streak[observed] + 1)
-    maybe = new | (known & observed & ((streak >= reinit_after_frames) | (tally[6] > 0)))
+    np.copyto(streak, np.where(n_ok > 0, 0, streak + 1), where=observed)
+    maybe = new | (known & observed & ((streak >= reinit_after_frames) | (tally[10] > 0)))
     above_before = layers.above_streak[maybe]
     layers.above_streak[observed] = 0
     sub = np.flatnonzero(maybe[cell])
@@ -173,20 +181,26 @@ def fuse_points(
         d = z[pts] - np.repeat(z[seed][seeded], counts[seeded])
         ok = d * d <= gate * (var[pts] + np.repeat(var[seed][seeded], counts[seeded]))
         accepted[pts] = ok
-        new_code = np.where(ok, quadrant[pts], 6 - (d < 0.0))
+        q_pts = quadrant[pts].astype(np.int64)
+        new_code = np.where(ok, q_pts, np.where(d < 0.0, 5 + q_pts, 10))
         n_seeded = int(seeded.sum())
         g = np.repeat(np.arange(n_seeded), counts[seeded])  # seeded group of each point
-        delta = np.bincount(new_code * n_seeded + g, minlength=7 * n_seeded)
-        delta -= np.bincount(code[pts] * n_seeded + g, minlength=7 * n_seeded)
-        tally[:, gcell[seeded]] += delta.reshape(7, n_seeded)
+        delta = np.bincount(new_code * n_seeded + g, minlength=11 * n_seeded)
+        delta -= np.bincount(code[pts].astype(np.int64) * n_seeded + g, minlength=11 * n_seeded)
+        cols = gcell[seeded]
+        tally[:, cols] += delta.reshape(11, n_seeded)
+        n_ok[cols] = tally[:5, cols].sum(axis=0)
+        n_below[cols] = tally[5:10, cols].sum(axis=0)
         for layer in (
             streak,
             layers.above_streak,
             layers.quadrants,
             layers.n_accepted,
             layers.n_below,
+            layers.below_quadrants,
         ):
-            layer[gcell[seeded]] = 0
+            if layer is not None:
+                layer[gcell[seeded]] = 0
     info = np.where(accepted, 1.0 / var, 0.0)
     s_info = np.bincount(cell, weights=info, minlength=n)
     s_hz = np.bincount(cell, weights=info * z, minlength=n)
@@ -200,8 +214,15 @@ def fuse_points(
     bits = (tally[0] > 0).view(np.uint8) | ((tally[1] > 0).view(np.uint8) << 1)
     bits |= ((tally[2] > 0).view(np.uint8) << 2) | ((tally[3] > 0).view(np.uint8) << 3)
     layers.quadrants[:] |= bits
-    n_acc_cells = tally[0] + tally[1] + tally[2] + tally[3] + tally[4]
-    layers.n_accepted[:] += n_acc_cells.astype(np.int32)
-    layers.n_below[:] += tally[5].astype(np.int32)
-    n_accepted = int(n_acc_cells.sum())
+    layers.n_accepted[:] += n_ok.astype(np.int32)
+    layers.n_below[:] += n_below.astype(np.int32)
+    if layers.below_quadrants is not None:
+        # bits 0..3: quadrants that got >= MIN_BELOW such points in one frame (a drop
+        # there, not a stray noisy point), bit 4: any too vaguely placed to tell.
+        t = tally[5:9] >= MIN_BELOW
+        low = t[0].view(np.uint8) | (t[1].view(np.uint8) << 1)
+        low |= (t[2].view(np.uint8) << 2) | (t[3].view(np.uint8) << 3)
+        low |= (tally[9] > 0).view(np.uint8) << 4
+        layers.below_quadrants[:] |= low
+    n_accepted = int(n_ok.sum())
     return n_accepted, int(cell.size) - n_accepted, int(new.sum()), int(reinit.sum())

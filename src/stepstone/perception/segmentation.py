@@ -24,7 +24,10 @@ Steppable = surface shrunk by the edge margin ``margin_m``: a binary erosion wit
 of radius ``margin_m + h/2`` (h = cell side): a cell is kept when every cell whose centre
 is nearer than that is surface (cells off the grid are not), i.e. when the edge, taken
 half a cell beyond the last surface cell, is at least ``margin_m`` away; from a slot cell,
-whose edge is inside it, the margin is measured from its centre.
+whose edges are inside it, the margin is measured from its centre, or, along an axis
+where the points that fell below its level all lie on one side of the centre
+(``ElevationSnapshot.below_quadrants``), from that half of the cell (the drop may reach
+the cell's border there).
 """
 
 from __future__ import annotations
@@ -147,6 +150,48 @@ def erode_by_margin(
     return keep
 
 
+def slot_extents(below_quadrants: NDArray[np.uint8] | None, slot: BoolArray) -> FloatArray:
+    """(K, 4) extent (x_lo, x_hi, y_lo, y_hi), in cells from the centre, of the drop inside
+    each ``slot`` cell (in ``np.argwhere`` order), from ``ElevationSnapshot.below_quadrants``:
+    along an axis where the points below the level lie on one side of the centre only, that
+    half of the cell (the drop may reach its border); where they lie on both sides, or
+    where that is not known, the centre."""
+    idx = np.nonzero(slot)
+    ext = np.zeros((idx[0].size, 4))
+    if below_quadrants is None or not idx[0].size:
+        return ext
+    q = below_quadrants[idx].astype(np.int64)
+    lo_x, hi_x = (q & 5) > 0, (q & 10) > 0  # x- half: quadrants 0, 2; x+: 1, 3
+    lo_y, hi_y = (q & 3) > 0, (q & 12) > 0  # y- half: quadrants 0, 1; y+: 2, 3
+    ext[:, 0] = np.where(lo_x & ~hi_x, -0.5, 0.0)
+    ext[:, 1] = np.where(hi_x & ~lo_x, 0.5, 0.0)
+    ext[:, 2] = np.where(lo_y & ~hi_y, -0.5, 0.0)
+    ext[:, 3] = np.where(hi_y & ~lo_y, 0.5, 0.0)
+    return ext
+
+
+def near_slots(slot: BoolArray, extents: FloatArray, radius_cells: float) -> BoolArray:
+    """Cells whose centre is nearer than ``radius_cells`` to the drop box ``extents``
+    (:func:`slot_extents`) of some ``slot`` cell, the slot cells included."""
+    near = slot.copy()
+    cells = np.argwhere(slot)
+    if not cells.size:
+        return near
+    r = math.ceil(radius_cells + 0.5)
+    off = np.arange(-r, r + 1, dtype=np.float64)
+    cx, wx = 0.5 * (extents[:, 0] + extents[:, 1]), 0.5 * (extents[:, 1] - extents[:, 0])
+    cy, wy = 0.5 * (extents[:, 2] + extents[:, 3]), 0.5 * (extents[:, 3] - extents[:, 2])
+    dx = np.maximum(np.abs(off[None, :] - cx[:, None]) - wx[:, None], 0.0)  # (K, 2r+1)
+    dy = np.maximum(np.abs(off[None, :] - cy[:, None]) - wy[:, None], 0.0)
+    hit = dx[:, :, None] ** 2 + dy[:, None, :] ** 2 < radius_cells**2 - 1e-9
+    k, a, b = np.nonzero(hit)
+    i = cells[k, 0] + a - r
+    j = cells[k, 1] + b - r
+    ok = (i >= 0) & (i < slot.shape[0]) & (j >= 0) & (j < slot.shape[1])
+    near[i[ok], j[ok]] = True
+    return near
+
+
 def fill_small_holes(
     surface: BoolArray, height: FloatArray, max_cells: int
 ) -> tuple[BoolArray, FloatArray]:
@@ -212,7 +257,10 @@ def segment_steppable(
         surface = cand & (support >= cfg.min_support) & (rms <= cfg.max_roughness_m)
         surface &= slope <= math.tan(math.radians(cfg.max_tilt_deg))
     surface, height_out = fill_small_holes(surface, height, cfg.max_hole_cells)
-    steppable = erode_by_margin(surface | slot, h, cfg.margin_m, slot)
+    steppable = erode_by_margin(surface | slot, h, cfg.margin_m)
+    if slot.any():
+        extents = slot_extents(snapshot.below_quadrants, slot)
+        steppable &= ~near_slots(slot, extents, cfg.margin_m / h)
     for arr in (surface, steppable, slope, rms, height_out):
         arr.setflags(write=False)
     return Segmentation(snapshot.geometry, surface, steppable, slope, rms, height_out, cfg.margin_m)
