@@ -201,3 +201,15 @@ def test_stacked_legs_equal_one_leg_at_a_time() -> None:
         p1, v1 = world_to_body_target(pd[i], vd[i], pb, vb, R, w)
         np.testing.assert_allclose(P[i], p1, atol=1e-15)
         np.testing.assert_allclose(V[i], v1, atol=1e-15)
+
+
+@pytest.mark.parametrize("s", [0.0, 0.13, 0.5, 0.77, 1.0])
+def test_bezier_weights_evaluate_the_trajectory(s: float) -> None:
+    from stepstone.control.swing import bezier_weights
+
+    tr = _random_traj(3)
+    points = np.concatenate([tr.control_points, tr.velocity_control_points])
+    pv = bezier_weights(s, tr.duration_s) @ points
+    p, v = tr.target_at_time(s * tr.duration_s)
+    np.testing.assert_allclose(pv[0], p, atol=1e-14)
+    np.testing.assert_allclose(pv[1], v, atol=1e-12)

@@ -9,7 +9,7 @@ from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.errors import ConfigError
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
-from stepstone.sim.types import OutcomeKind
+from stepstone.sim.types import OutcomeKind, SensorReadings
 from stepstone.sim.world import World, WorldConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
@@ -78,3 +78,62 @@ def test_needs_the_trunk_state() -> None:
 def test_bad_config_names_the_parameter(kwargs: dict, name: str) -> None:
     with pytest.raises(ConfigError, match=name):
         TrotControllerConfig(**kwargs)
+
+
+def test_step_torques_equal_the_public_stance_and_swing_maps() -> None:
+    """The controller's fused per-step path (all legs in one product) against the per-leg
+    public functions: stance_torques, SwingTrajectory, world_to_body_target, swing_torques."""
+    from stepstone.control.stance import clip_torques, stance_torques
+    from stepstone.control.swing import SwingTrajectory, swing_torques, world_to_body_target
+    from stepstone.robot.kinematics import LegKinematics
+
+    world = World(make_terrain(TerrainConfig(kind="flat", seed=0)), WorldConfig(oracle=True))
+    ctrl = TrotController(TrotControllerConfig(command=VelocityCommand(vx_mps=0.5)))
+    captured = []
+    inner = ctrl.step
+
+    def step(t_s: float, readings: SensorReadings) -> np.ndarray:
+        out = inner(t_s, readings)
+        swing = ctrl._swing_active.copy()
+        start, end = ctrl._swing_start.copy(), ctrl._swing_end.copy()
+        captured.append((t_s, readings, out.copy(), ctrl._forces.copy(), swing, start, end))
+        return out
+
+    setattr(ctrl, "step", step)  # noqa: B010
+    run_trial(world, ctrl, RunConfig(duration_s=0.8, record=False))
+    kin, cfg, sched = LegKinematics(), ctrl.config, ctrl.schedule
+    n_swing = 0
+    for t_s, rd, out, forces, swing, start, end in captured[::7]:
+        assert rd.oracle is not None
+        base = rd.oracle.base
+        R, q, dq = base.R_world_body, rd.q_joints, rd.dq_joints.reshape(4, 3)
+        J, p_body = kin.foot_jacobians_body(q), kin.foot_positions_body(q)
+        ref = stance_torques(J, R, forces, ~swing, clip=False).reshape(4, 3)
+        for leg in np.flatnonzero(swing):
+            phase = sched.swing_phase(t_s - ctrl._t0, int(leg))
+            assert phase is not None
+            traj = SwingTrajectory(
+                start[leg], end[leg], cfg.swing.apex_height_m, sched.swing_duration_s
+            )
+            p_w, v_w = traj.target_at_time(phase * sched.swing_duration_s)
+            p_d, v_d = world_to_body_target(
+                p_w, v_w, base.p_world, base.v_world, R, base.omega_body
+            )
+            ref[leg] = swing_torques(
+                J[leg], p_body[leg], J[leg] @ dq[leg], p_d, v_d, cfg.swing.kp, cfg.swing.kd
+            )
+            n_swing += 1
+        np.testing.assert_allclose(out, clip_torques(ref.ravel())[0], rtol=1e-12, atol=1e-9)
+    assert n_swing > 20
+
+
+def test_the_prepared_contact_patterns_cover_the_mpc_schedule() -> None:
+    from stepstone.control.trot import nominal_contact_patterns
+
+    cfg = TrotControllerConfig()
+    patterns = {p.tobytes() for p in nominal_contact_patterns(cfg)}
+    assert 1 < len(patterns) < 64
+    sched, mc = TrotController(cfg).schedule, cfg.mpc_config
+    for i in range(300):  # ten gait periods at the MPC rate
+        c = sched.horizon_contacts(i * cfg.mpc_period_s, mc.horizon, mc.dt_s)
+        assert c.tobytes() in patterns

@@ -495,12 +495,12 @@ class Gvmpc:
         # Reference wrench F^d_k (inverts the discrete velocity updates) and residual c_k.
         f_d = (m / dt) * (v[1:] - v[:N]) - m * params.gravity_world
         Iw = w @ inertia.T
-        momentum = (np.swapaxes(dR, 1, 2) @ Iw[:N, :, None])[:, :, 0]  # ΔRᵀ I ω
+        momentum = (dR.transpose(0, 2, 1) @ Iw[:N, :, None])[:, :, 0]  # ΔRᵀ I ω
         tau_d = (Iw[1:] - momentum) / dt
         # Rotation residuals log(R_{k+1}ᵀ R_k ΔR_k) and, in the same call, the measured
         # orientation error log(R_dᵀ R) (exact form).
         rel = np.empty((N + 1, 3, 3))
-        rel[:N] = np.swapaxes(R[1:], 1, 2) @ R[:N] @ dR
+        rel[:N] = R[1:].transpose(0, 2, 1) @ R[:N] @ dR
         R_meas = state.R_world_body
         rel[N] = R[0].T @ R_meas
         logs = so3_batch.log(rel)
@@ -530,13 +530,13 @@ class Gvmpc:
         R_g, p_g = R[:M].copy(), p[:M].copy()
         R_g[0], p_g[0] = R_meas, state.p_world
         arms = problem.p_feet_world[:M] - p_g[:, None, :]  # (M, 4, 3)
-        T = np.swapaxes(R_g, 1, 2)[:, None] @ so3_batch.hat(arms)  # (M, 4, 3, 3)
+        T = R_g.transpose(0, 2, 1)[:, None] @ so3_batch.hat(arms)  # (M, 4, 3, 3)
         np.matmul(self._minus_dt_iinv, T, out=self._a_arm_view)
         # Wrench cost ‖G_k λ_k − F^d_k‖²_R = λᵀ GᵀRG λ − 2 F^dᵀ R G λ + const, with
         # G_iᵀRG_j = R_f + T_iᵀ R_τ T_j, and α‖λ − λ̄‖² (λ̄: the reference force split
         # evenly over the feet in contact).
-        T_t = np.swapaxes(T, 2, 3).reshape(M, 12, 3)  # rows (i, s): T_i[:, s]
-        gtrg = (T_t * self._two_r_moment) @ np.swapaxes(T_t, 1, 2)  # 2 [(i, s), (j, t)]
+        T_t = T.transpose(0, 1, 3, 2).reshape(M, 12, 3)  # rows (i, s): T_i[:, s]
+        gtrg = (T_t * self._two_r_moment) @ T_t.transpose(0, 2, 1)  # 2 [(i, s), (j, t)]
         p_lam = self._p_lam_view  # (M, 4, 4, 3, 3) view of the P sources
         np.add(self._p_const, gtrg.reshape(M, 4, 3, 4, 3).transpose(0, 1, 3, 2, 4), out=p_lam)
         c_m = problem.contact[:M]

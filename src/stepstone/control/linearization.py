@@ -180,7 +180,7 @@ def rotation_blocks(
     inertia, inertia_inv = params.inertia_body, params.inertia_inv_body
     w = np.asarray(omega_body, dtype=np.float64)
     dR, J_r = so3_batch.exp_and_right_jacobian(dt * w)
-    dRt = np.swapaxes(dR, -1, -2)
+    dRt = dR.transpose(0, 2, 1)
     out = np.empty((w.shape[0], 6, 6))
     out[:, 0:3, 0:3] = dRt
     out[:, 3:6, 0:3] = 0.0

@@ -46,7 +46,8 @@ def _frozen(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArr
     arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != shape:
         raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
+    # One sum: finite iff every entry is (the elementwise test clears an overflow).
+    if not (math.isfinite(float(arr.sum())) or np.isfinite(arr).all()):
         raise ConfigError(f"{name} must be finite, got {arr.tolist()}")
     arr.setflags(write=False)
     return arr
@@ -115,10 +116,25 @@ class RigidBodyState:
     omega_body: FloatArray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "p_world", _frozen("p_world", self.p_world, (3,)))
-        object.__setattr__(self, "v_world", _frozen("v_world", self.v_world, (3,)))
-        object.__setattr__(self, "R_world_body", _frozen("R_world_body", self.R_world_body, (3, 3)))
-        object.__setattr__(self, "omega_body", _frozen("omega_body", self.omega_body, (3,)))
+        fields = (
+            ("p_world", self.p_world, (3,)),
+            ("v_world", self.v_world, (3,)),
+            ("R_world_body", self.R_world_body, (3, 3)),
+            ("omega_body", self.omega_body, (3,)),
+        )
+        arrays = [np.array(value, dtype=np.float64) for _, value, _ in fields]  # copies
+        total = 0.0
+        for (name, _, shape), arr in zip(fields, arrays, strict=True):
+            if arr.shape != shape:
+                raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
+            total += float(arr.sum())
+        # One finiteness test for the four (a sum is finite iff every entry is, short of
+        # an overflow, which the exact per-array check then clears).
+        for (name, value, shape), arr in zip(fields, arrays, strict=True):
+            if not math.isfinite(total):
+                arr = _frozen(name, value, shape)  # raises on the non-finite one
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
 
 
 def _inputs(

@@ -77,7 +77,7 @@ def log(R: FloatArray) -> FloatArray:
     """(n, 3, 3) -> (n, 3) rotation vectors; near pi it defers to the scalar ``so3.log``."""
     cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     theta = np.arccos(cos)
-    W = R - np.swapaxes(R, -1, -2)
+    W = R - R.swapaxes(-1, -2)
     skew = W[..., [2, 0, 1], [1, 2, 0]]  # (R − Rᵀ)^∨ = 2 sin θ · axis
     small = theta < _SMALL
     if not small.any():

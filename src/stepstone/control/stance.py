@@ -68,10 +68,18 @@ def stance_torques(
             raise ConfigError(f"{name} must be finite with shape {shape}, got {arr.shape}")
     if c.shape != (4,):
         raise ConfigError(f"contact must have shape (4,), got {c.shape}")
-    f_body = f @ R  # row i = Rᵀ λ_i
-    tau = -np.einsum("lij,li->lj", J, f_body)  # row i = J_iᵀ (Rᵀ λ_i), negated
+    tau = stance_torques_unchecked(J, R, f)
     tau[~c] = 0.0
     out = tau.reshape(a1.N_JOINTS)
     if clip:
         out = clip_torques(out)[0]
     return np.asarray(out, dtype=np.float64)
+
+
+def stance_torques_unchecked(
+    J_body: FloatArray, R_world_body: FloatArray, forces_world: FloatArray
+) -> FloatArray:
+    """(4, 3) torques −J_iᵀ Rᵀ λ_i for every leg, whatever its contact, unchecked: the core
+    of :func:`stance_torques` for callers whose (4, 3, 3), (3, 3), (4, 3) inputs are valid."""
+    f_body = forces_world @ R_world_body  # row i = Rᵀ λ_i
+    return np.asarray(-(np.swapaxes(J_body, 1, 2) @ f_body[:, :, None])[:, :, 0])

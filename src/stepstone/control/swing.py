@@ -51,10 +51,37 @@ def _vec3(name: str, value: npt.ArrayLike) -> FloatArray:
     return arr
 
 
+_POWERS = {n: (np.arange(n + 1, dtype=np.float64), np.arange(n, -1, -1, dtype=np.float64))
+           for n in (3, 4, 5)}  # fmt: skip
+
+
 def _bernstein(coeffs: FloatArray, s: float) -> FloatArray:
-    n = len(coeffs) - 1
-    i = np.arange(n + 1)
-    return np.asarray(coeffs * s**i * (1.0 - s) ** (n - i), dtype=np.float64)
+    i, n_minus_i = _POWERS[len(coeffs) - 1]
+    return np.asarray(coeffs * s**i * (1.0 - s) ** n_minus_i, dtype=np.float64)
+
+
+def bezier_weights(s: float, duration_s: float) -> FloatArray:
+    """(2, 11) weights W with ``W @ [control_points; velocity_control_points]`` = (position,
+    velocity) at phase ``s`` in [0, 1]: the Bernstein polynomials of degree 5 and 4 (the
+    latter over ``duration_s``), evaluated in plain floats (one small array for all legs)."""
+    u = 1.0 - s
+    s2, u2 = s * s, u * u
+    k = 1.0 / duration_s
+    return np.array(
+        [
+            [u2 * u2 * u, 5.0 * s * u2 * u2, 10.0 * s2 * u2 * u, 10.0 * s2 * s * u2,
+             5.0 * s2 * s2 * u, s2 * s2 * s, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, k * u2 * u2, k * 4.0 * s * u2 * u,
+             k * 6.0 * s2 * u2, k * 4.0 * s2 * s * u, k * s2 * s2],
+        ]
+    )  # fmt: skip
+
+
+def bezier_basis(s: float) -> tuple[FloatArray, FloatArray]:
+    """Bernstein weights at phase ``s`` in [0, 1] of the position (6,) and of dB/ds (5,):
+    ``position = b5 @ control_points``, ``velocity = b4 @ velocity_control_points /
+    duration`` -- one evaluation for every swing leg at the same phase."""
+    return _bernstein(_BINOM5, s), _bernstein(_BINOM4, s)
 
 
 class SwingTrajectory:
@@ -93,6 +120,12 @@ class SwingTrajectory:
         self.control_points = ctrl  # (6, 3)
         self._d1 = 5.0 * np.diff(ctrl, axis=0)  # (5, 3): control points of dB/ds
         self._d2 = 4.0 * np.diff(self._d1, axis=0)  # (4, 3): of d²B/ds²
+
+    @property
+    def velocity_control_points(self) -> FloatArray:
+        """(5, 3) control points of dB/ds (the phase derivative; divide by the duration
+        for a velocity)."""
+        return self._d1
 
     def position(self, s: float) -> FloatArray:
         """Foot position at swing phase ``s`` (clamped to [0, 1]), m."""
@@ -197,11 +230,25 @@ def swing_torques(
     J, n, single = _leading(J_body, "J_body")
     e_p = _stack3("p_foot_body", p_foot_body, n) - _stack3("p_des_body", p_des_body, n)
     e_v = _stack3("v_foot_body", v_foot_body, n) - _stack3("v_des_body", v_des_body, n)
-    force = -_gains("kp", kp) * e_p - _gains("kd", kd) * e_v
-    if f_ff_body is not None:
-        force = force + _stack3("f_ff_body", f_ff_body, n)
-    tau = np.einsum("nij,ni->nj", J, force)  # row l: J_lᵀ f_l
+    ff = None if f_ff_body is None else _stack3("f_ff_body", f_ff_body, n)
+    tau = pd_torques_unchecked(J, e_p, e_v, _gains("kp", kp), _gains("kd", kd), ff)
     return np.asarray(tau[0] if single else tau, dtype=np.float64)
+
+
+def pd_torques_unchecked(
+    J: FloatArray,
+    e_p: FloatArray,
+    e_v: FloatArray,
+    kp: FloatArray,
+    kd: FloatArray,
+    f_ff: FloatArray | None = None,
+) -> FloatArray:
+    """Jᵀ(−K_p e_p − K_d e_v (+ f_ff)) for (n, 3, 3) Jacobians and (n, 3) errors, unchecked
+    (the core of :func:`swing_torques`, for callers whose inputs are already valid)."""
+    force = -kp * e_p - kd * e_v
+    if f_ff is not None:
+        force = force + f_ff
+    return np.asarray((np.swapaxes(J, 1, 2) @ force[:, :, None])[:, :, 0])  # row l: J_lᵀ f_l
 
 
 def world_to_body_target(
@@ -226,16 +273,18 @@ def world_to_body_target(
     p_rel = _stack3("p_des_world", p_des_world, n) - _stack3("p_base_world", p_base_world, n)
     v_rel = _stack3("v_des_world", v_des_world, n) - _stack3("v_base_world", v_base_world, n)
     w = _stack3("omega_body", omega_body, 1)[0]
-    p_body = p_rel @ R  # rows: Rᵀ p
-    w_cross_p = np.stack(  # ω × p_body, row-wise (np.cross is slow on small arrays)
-        [
-            w[1] * p_body[:, 2] - w[2] * p_body[:, 1],
-            w[2] * p_body[:, 0] - w[0] * p_body[:, 2],
-            w[0] * p_body[:, 1] - w[1] * p_body[:, 0],
-        ],
-        axis=1,
-    )
-    v_body = v_rel @ R - w_cross_p
+    p_body, v_body = to_body_unchecked(p_rel, v_rel, R, w)
     if single:
         return np.asarray(p_body[0], dtype=np.float64), np.asarray(v_body[0], dtype=np.float64)
     return np.asarray(p_body, dtype=np.float64), np.asarray(v_body, dtype=np.float64)
+
+
+def to_body_unchecked(
+    p_rel: FloatArray, v_rel: FloatArray, R: FloatArray, omega_body: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(Rᵀ p_rel, Rᵀ v_rel − ω × Rᵀ p_rel) row-wise for (n, 3) stacks, unchecked (the core
+    of :func:`world_to_body_target`)."""
+    w0, w1, w2 = omega_body.tolist()
+    w_hat_t = np.array([[0.0, w2, -w1], [-w2, 0.0, w0], [w1, -w0, 0.0]])  # rows: p ↦ ω × p
+    p_body = p_rel @ R  # rows: Rᵀ p
+    return p_body, v_rel @ R - p_body @ w_hat_t

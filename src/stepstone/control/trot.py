@@ -19,6 +19,7 @@ encoders, and:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,15 +27,10 @@ import numpy as np
 from stepstone.control.body_model import a1_single_body
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc
 from stepstone.control.rigid_body import RigidBodyState
-from stepstone.control.stance import clip_torques, stance_torques
-from stepstone.control.swing import (
-    SwingConfig,
-    SwingTrajectory,
-    swing_torques,
-    world_to_body_target,
-)
+from stepstone.control.stance import clip_torques
+from stepstone.control.swing import SwingConfig, SwingTrajectory, bezier_weights
 from stepstone.errors import ConfigError, check_choice, check_range
-from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
+from stepstone.planning.gait_schedule import PHASE_CONTACTS, GaitPhase, TrotConfig, TrotSchedule
 from stepstone.planning.nominal_reference import (
     NominalReference,
     ReferenceConfig,
@@ -126,7 +122,13 @@ class TrotController:
         self._kin = LegKinematics()
         self._com_body = a1_single_body().com_offset_body_m
         self._forces = np.zeros((4, 3))
-        self._swings: list[SwingTrajectory | None] = [None] * 4
+        # Swing trajectories, one per leg while it swings (SwingTrajectory builds them);
+        # their control points are kept stacked so all swing legs evaluate in one product.
+        self._swing_active = np.zeros(4, dtype=bool)
+        self._swing_start = np.zeros((4, 3))
+        self._swing_end = np.zeros((4, 3))
+        # Per leg: the 6 position and 5 velocity control points (bezier_weights' order).
+        self._swing_points = np.zeros((4, 11, 3))
         self._footholds = np.zeros((4, 3))
         self._kp = np.array(cfg.swing.kp, dtype=np.float64)
         self._kd = np.array(cfg.swing.kd, dtype=np.float64)
@@ -161,7 +163,7 @@ class TrotController:
         self._last_t = readings.t_s
         self._desired_yaw = yaw_of(state.R_world_body)
         self._velocity_correction = np.zeros(2)
-        self._swings = [None] * 4
+        self._swing_active[:] = False
         self._forces = np.zeros((4, 3))
 
     def _advance_desired_pose(self, t_s: float, state: RigidBodyState) -> RigidBodyState:
@@ -199,16 +201,19 @@ class TrotController:
     # --- one step -------------------------------------------------------------------
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
         cfg = self.config
-        if readings.oracle is None:
+        oracle = readings.oracle
+        if oracle is None:
             self._com_state(readings)  # raises the clear error
-        assert readings.oracle is not None
-        base = readings.oracle.base
+        assert oracle is not None
+        base = oracle.base
+        R = base.R_world_body
         tau_s = t_s - self._t0
         q, dq = readings.q_joints, readings.dq_joints
         J = self._kin.foot_jacobians_body(q)
         p_feet_body = self._kin.foot_positions_body(q)
-        p_feet_world = base.p_world + p_feet_body @ base.R_world_body.T
-        contact = self._contact(tau_s, readings.foot_contact)
+        p_feet_world = base.p_world + p_feet_body @ R.T
+        phase = self.schedule.phase_at(tau_s)  # one lookup serves contacts and swing phases
+        contact = self._contact_at(phase, readings.foot_contact)
         if t_s + 1e-9 >= self._next_mpc_s:
             self._next_mpc_s += cfg.mpc_period_s
             # The trunk state, the desired heading and the velocity integral are only
@@ -221,14 +226,22 @@ class TrotController:
                 tau_s, self.schedule, state, self._reference_command(), a1.FOOT_RADIUS_M
             )
             self._solve_mpc(tau_s, state, desired, p_feet_world, self._footholds, contact)
-        torques = stance_torques(J, base.R_world_body, self._forces, contact, clip=False)
-        swing_legs = [int(leg) for leg in np.flatnonzero(~contact)]
-        if swing_legs:
-            tau_sw = self._swing_legs(swing_legs, tau_s, J, p_feet_body, p_feet_world, dq, base)
-            torques.reshape(4, 3)[swing_legs] = tau_sw
-        for leg in map(int, np.flatnonzero(contact)):
-            self._swings[leg] = None
-        return clip_torques(torques)[0]
+        # Every leg's torque is Jᵀ f for a trunk-frame foot force f: −Rᵀλ in stance (see
+        # stance.stance_torques), the task-space PD force in swing (swing.swing_torques).
+        f_body = self._forces @ R
+        np.negative(f_body, out=f_body)
+        swing = ~contact
+        if swing.any():
+            f_swing = self._swing_forces(
+                swing, phase.fraction, J, p_feet_body, p_feet_world, dq, base
+            )
+            f_body[swing] = f_swing[swing]
+        self._swing_active = swing  # a leg in contact has ended its swing
+        torques = np.matmul(f_body[:, None, :], J).reshape(a1.N_JOINTS)  # rows: (Jᵀ f)ᵀ
+        if not math.isfinite(float(torques.sum())):
+            clip_torques(torques)  # raises the clear error
+        limit = a1.MOTOR_TORQUE_LIMIT_NM
+        return np.minimum(np.maximum(torques, -limit, out=torques), limit, out=torques)
 
     def _solve_mpc(
         self,
@@ -257,46 +270,57 @@ class TrotController:
 
     def _contact(self, tau_s: float, sensed: np.ndarray) -> np.ndarray:
         """Scheduled contacts, plus swing feet that have touched down late in their swing."""
-        contact = self.schedule.contact_at(tau_s)
-        for leg in np.flatnonzero(~contact & sensed):
-            phase = self.schedule.swing_phase(tau_s, int(leg))
-            if phase is not None and phase >= self.config.early_touchdown_phase:
-                contact[leg] = True
+        return self._contact_at(self.schedule.phase_at(tau_s), sensed)
+
+    def _contact_at(self, phase: GaitPhase, sensed: np.ndarray) -> np.ndarray:
+        contact = PHASE_CONTACTS[phase.phase_index].copy()
+        # Every swinging leg is at the same swing phase: the phase's own fraction.
+        if phase.fraction >= self.config.early_touchdown_phase:
+            contact |= sensed
         return contact
 
-    def _swing_legs(
+    def _swing_forces(
         self,
-        legs: list[int],
-        tau_s: float,
+        swing: np.ndarray,
+        phase: float,
         J: FloatArray,
         p_feet_body: FloatArray,
         p_feet_world: FloatArray,
         dq: FloatArray,
         base: BaseState,
     ) -> FloatArray:
-        """(len(legs), 3) swing torques: each leg's Bézier target, tracked by the task-space PD."""
-        cfg = self.config.swing
-        duration = self.schedule.swing_duration_s
-        p_des_w = np.empty((len(legs), 3))
-        v_des_w = np.empty((len(legs), 3))
-        for i, leg in enumerate(legs):
-            phase = self.schedule.swing_phase(tau_s, leg) or 0.0
-            target = self._footholds[leg]
-            swing = self._swings[leg]
-            if swing is None:
-                swing = SwingTrajectory(p_feet_world[leg], target, cfg.apex_height_m, duration)
-            elif (
-                phase < self.config.freeze_target_phase
-                and np.linalg.norm(swing.p_end - target) > 1e-3
-            ):
-                swing = SwingTrajectory(swing.p_start, target, cfg.apex_height_m, duration)
-            self._swings[leg] = swing
-            p_des_w[i], v_des_w[i] = swing.target_at_time(phase * duration)
-        p_des_b, v_des_b = world_to_body_target(
-            p_des_w, v_des_w, base.p_world, base.v_world, base.R_world_body, base.omega_body
-        )
-        J_sw = J[legs]
-        v_foot_body = np.einsum("nij,nj->ni", J_sw, dq.reshape(4, 3)[legs])
-        return swing_torques(
-            J_sw, p_feet_body[legs], v_foot_body, p_des_b, v_des_b, self._kp, self._kd
-        )
+        """(4, 3) task-space PD foot forces (trunk frame) toward each swing leg's Bézier
+        target (rows of legs in stance are meaningless): swing.swing_torques' force.
+
+        A leg starts its trajectory at its position at lift-off and is re-targeted to the
+        moving foothold until ``freeze_target_phase``; all swing legs share the phase, so
+        one product evaluates every leg's target.
+        """
+        cfg = self.config
+        redo = swing & ~self._swing_active  # lift-off
+        if phase < cfg.freeze_target_phase:
+            d = self._swing_end - self._footholds
+            redo |= swing & ((d * d).sum(axis=1) > 1e-6)  # foothold moved by > 1 mm
+        if redo.any():
+            for leg in np.flatnonzero(redo):
+                start = self._swing_start[leg] if self._swing_active[leg] else p_feet_world[leg]
+                traj = SwingTrajectory(
+                    start,
+                    self._footholds[leg],
+                    cfg.swing.apex_height_m,
+                    self.schedule.swing_duration_s,
+                )
+                self._swing_start[leg], self._swing_end[leg] = traj.p_start, traj.p_end
+                self._swing_points[leg, :6] = traj.control_points
+                self._swing_points[leg, 6:] = traj.velocity_control_points
+        # World targets (position, velocity) of every leg, relative to the trunk origin,
+        # then in the trunk frame: p_b = Rᵀ p_rel, v_b = Rᵀ v_rel − ω × p_b.
+        pv = bezier_weights(phase, self.schedule.swing_duration_s) @ self._swing_points
+        pv -= np.array([base.p_world, base.v_world])
+        pv_b = pv @ base.R_world_body  # (4, 2, 3)
+        w0, w1, w2 = base.omega_body.tolist()
+        w_hat_t = np.array([[0.0, w2, -w1], [-w2, 0.0, w0], [w1, -w0, 0.0]])  # p ↦ ω × p
+        p_des_b = pv_b[:, 0]
+        v_des_b = pv_b[:, 1] - p_des_b @ w_hat_t
+        v_foot_body = np.matmul(J, dq.reshape(4, 3, 1)).reshape(4, 3)
+        return -self._kp * (p_feet_body - p_des_b) - self._kd * (v_foot_body - v_des_b)

@@ -23,34 +23,76 @@ LOG_FIELDS = (
 )
 
 
-class TrialLog:
-    """Appends one row per control step; ``arrays()`` stacks them."""
+# Shape of each field's row (the order of LOG_FIELDS); the boolean fields are stored as 0/1.
+_SHAPES: dict[str, tuple[int, ...]] = {
+    "t_s": (),
+    "base_p_world": (3,),
+    "base_quat_wxyz": (4,),
+    "base_v_world": (3,),
+    "base_omega_body": (3,),
+    "q_joints": (12,),
+    "dq_joints": (12,),
+    "torques": (12,),
+    "foot_contact_sensor": (4,),
+    "foot_contact_truth": (4,),
+    "p_feet_world": (4, 3),
+}
+_BOOL_FIELDS = ("foot_contact_sensor", "foot_contact_truth")
 
-    def __init__(self) -> None:
-        self._rows: dict[str, list[np.ndarray]] = {k: [] for k in LOG_FIELDS}
+
+def _columns() -> dict[str, slice]:
+    out, start = {}, 0
+    for k in LOG_FIELDS:
+        width = int(np.prod(_SHAPES[k], dtype=np.int64))
+        out[k] = slice(start, start + width)
+        start += width
+    return out
+
+
+_COLUMNS = _columns()
+_WIDTH = max(s.stop for s in _COLUMNS.values())
+
+
+class TrialLog:
+    """Appends one row per control step; ``arrays()`` stacks them.
+
+    Rows go into one preallocated float table (grown by doubling), one write per field
+    and step instead of a list of small arrays per field.
+    """
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self._table = np.empty((max(int(capacity), 1), _WIDTH))
+        self._n = 0
 
     def append(self, readings: SensorReadings, truth: GroundTruth, torques: np.ndarray) -> None:
-        row = {
-            "t_s": np.asarray(truth.t_s),
-            "base_p_world": truth.base.p_world,
-            "base_quat_wxyz": truth.base.quat_wxyz,
-            "base_v_world": truth.base.v_world,
-            "base_omega_body": truth.base.omega_body,
-            "q_joints": readings.q_joints,
-            "dq_joints": readings.dq_joints,
-            "torques": np.asarray(torques, dtype=np.float64),
-            "foot_contact_sensor": readings.foot_contact,
-            "foot_contact_truth": truth.foot_contact,
-            "p_feet_world": truth.p_feet_world,
-        }
-        for k, v in row.items():
-            self._rows[k].append(np.array(v, copy=True))
+        if self._n == self._table.shape[0]:
+            self._table = np.concatenate([self._table, np.empty_like(self._table)])
+        row, c, base = self._table[self._n], _COLUMNS, truth.base
+        row[0] = truth.t_s
+        row[c["base_p_world"]] = base.p_world
+        row[c["base_quat_wxyz"]] = base.quat_wxyz
+        row[c["base_v_world"]] = base.v_world
+        row[c["base_omega_body"]] = base.omega_body
+        row[c["q_joints"]] = readings.q_joints
+        row[c["dq_joints"]] = readings.dq_joints
+        row[c["torques"]] = torques
+        row[c["foot_contact_sensor"]] = readings.foot_contact
+        row[c["foot_contact_truth"]] = truth.foot_contact
+        row[c["p_feet_world"]] = np.ravel(truth.p_feet_world)
+        self._n += 1
 
     def __len__(self) -> int:
-        return len(self._rows["t_s"])
+        return self._n
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.stack(v) if v else np.zeros((0,)) for k, v in self._rows.items()}
+        if self._n == 0:
+            return {k: np.zeros((0,)) for k in LOG_FIELDS}
+        table = self._table[: self._n]
+        out: dict[str, np.ndarray] = {}
+        for k in LOG_FIELDS:
+            col = table[:, _COLUMNS[k]].reshape(self._n, *_SHAPES[k])
+            out[k] = col.astype(bool) if k in _BOOL_FIELDS else col.copy()
+        return out
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

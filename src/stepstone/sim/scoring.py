@@ -62,8 +62,12 @@ class TrialMonitor:
         return float(self.world.data.qpos[0]) - self._x0
 
     def _log_touchdowns(self, contact: np.ndarray, p_feet: np.ndarray) -> None:
+        landed = contact & ~self._was_in_contact
+        self._was_in_contact = contact
+        if not landed.any():
+            return
         terrain = self.world.terrain
-        for leg in np.flatnonzero(contact & ~self._was_in_contact):
+        for leg in np.flatnonzero(landed):
             p = p_feet[leg]
             surface = "gap"
             for box in terrain.boxes:
@@ -73,7 +77,6 @@ class TrialMonitor:
             self.footsteps.append(
                 Footstep(int(leg), self.world.t_s, (float(p[0]), float(p[1]), float(p[2])), surface)
             )
-        self._was_in_contact = contact
 
     def check(self, truth: GroundTruth) -> tuple[OutcomeKind, str] | None:
         """Update the footstep log from ``truth`` (the world's current ground truth);
@@ -89,13 +92,14 @@ class TrialMonitor:
         if max(abs(roll), abs(pitch)) > cfg.max_tilt_rad:
             return OutcomeKind.FALL, f"tilt too large (roll {roll:.2f}, pitch {pitch:.2f} rad)"
         touching = truth.robot_geoms_in_contact
-        hit = touching[self._is_fall_geom[touching]]
-        if hit.size:
-            name = self.world.model.geom(int(hit[0])).name
-            return OutcomeKind.FALL, f"{name} touched the environment"
-        low = truth.p_feet_world[:, 2] < top_z - cfg.gap_depth_m
-        if low.any():
-            leg = int(np.flatnonzero(low)[0])
+        if touching.size:
+            hit = touching[self._is_fall_geom[touching]]
+            if hit.size:
+                name = self.world.model.geom(int(hit[0])).name
+                return OutcomeKind.FALL, f"{name} touched the environment"
+        feet_z = truth.p_feet_world[:, 2]
+        if feet_z.min() < top_z - cfg.gap_depth_m:
+            leg = int(np.flatnonzero(feet_z < top_z - cfg.gap_depth_m)[0])
             return OutcomeKind.FOOT_IN_GAP, f"{a1.LEG_NAMES[leg]} foot in a gap"
         if base.p_world[0] > terrain.goal_x + cfg.goal_margin_m:
             return OutcomeKind.SUCCESS, "reached the goal platform"

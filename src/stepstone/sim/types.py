@@ -24,9 +24,21 @@ def _checked(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != shape:
         raise SensorError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise SensorError(f"{name} contains NaN or inf: {arr}")
     return arr
+
+
+def _check_finite(named: tuple[tuple[str, FloatArray], ...]) -> None:
+    """Raise SensorError naming the first array with a NaN or inf entry.
+
+    One sum over everything first: it is finite whenever every entry is (barring an
+    overflow of absurdly large readings, which the exact per-array test then clears),
+    so a good sample costs one reduction instead of one per array.
+    """
+    if math.isfinite(sum(float(a.sum()) for _, a in named)):
+        return
+    for name, arr in named:
+        if not np.isfinite(arr).all():
+            raise SensorError(f"{name} contains NaN or inf: {arr}")
 
 
 @dataclass(frozen=True)
@@ -82,10 +94,17 @@ class SensorReadings:
     oracle: GroundTruth | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gyro_body", _checked("gyro_body", self.gyro_body, (3,)))
-        object.__setattr__(self, "accel_body", _checked("accel_body", self.accel_body, (3,)))
-        object.__setattr__(self, "q_joints", _checked("q_joints", self.q_joints, (12,)))
-        object.__setattr__(self, "dq_joints", _checked("dq_joints", self.dq_joints, (12,)))
+        gyro = _checked("gyro_body", self.gyro_body, (3,))
+        accel = _checked("accel_body", self.accel_body, (3,))
+        q = _checked("q_joints", self.q_joints, (12,))
+        dq = _checked("dq_joints", self.dq_joints, (12,))
+        _check_finite(
+            (("gyro_body", gyro), ("accel_body", accel), ("q_joints", q), ("dq_joints", dq))
+        )
+        object.__setattr__(self, "gyro_body", gyro)
+        object.__setattr__(self, "accel_body", accel)
+        object.__setattr__(self, "q_joints", q)
+        object.__setattr__(self, "dq_joints", dq)
         contact = np.asarray(self.foot_contact, dtype=bool)
         if contact.shape != (4,):
             raise SensorError(f"foot_contact must have shape (4,), got {contact.shape}")

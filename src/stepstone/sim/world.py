@@ -7,6 +7,7 @@ and reaches a controller only when ``WorldConfig.oracle`` is set.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -59,8 +60,12 @@ class World:
         self._foot_geom = np.array([m.geom(f"{n}_foot").id for n in a1.LEG_NAMES])
         self._foot_site = np.array([m.site(f"{n}_foot").id for n in a1.LEG_NAMES])
         self._robot_geom = m.body_rootid[m.geom_bodyid] == self._trunk_id
+        self._robot_geom_list: list[bool] = self._robot_geom.tolist()
+        self._foot_geom_list: list[int] = self._foot_geom.tolist()
         self._adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._touch_adr = np.array([self._adr[f"{n}_touch"] for n in a1.LEG_NAMES])
+        gyro, acc = self._adr["gyro"], self._adr["accelerometer"]
+        self._gyro, self._acc = slice(gyro, gyro + 3), slice(acc, acc + 3)
         self._qj = slice(7, 7 + a1.N_JOINTS)
         self._dqj = slice(6, 6 + a1.N_JOINTS)
         self.reset()
@@ -88,12 +93,13 @@ class World:
         tau = np.asarray(torques, dtype=np.float64)
         if tau.shape != (a1.N_JOINTS,):
             raise SimulationError(f"torques must have shape (12,), got {tau.shape}")
-        if not np.isfinite(tau).all():
+        if not _all_finite(tau):
             raise SimulationError(f"torques contain NaN or inf: {tau}")
         self.data.ctrl[:] = tau  # MuJoCo clips to ctrlrange = +-MOTOR_TORQUE_LIMIT_NM
+        model, data = self.model, self.data
         for _ in range(n_substeps):
-            mujoco.mj_step(self.model, self.data)
-        if not np.isfinite(self.data.qpos).all():
+            mujoco.mj_step(model, data)
+        if not _all_finite(data.qpos):
             raise SimulationError(f"simulation diverged at t={self.t_s:.4f} s")
         return self.readings()
 
@@ -105,60 +111,67 @@ class World:
         velocity and touch values describe the start of the last physics step (one
         physics step of latency, as a real sensor bus has); joint angles are current.
         """
-        s = self.data.sensordata
-        gyro, acc = self._adr["gyro"], self._adr["accelerometer"]
+        d = self.data
+        s = d.sensordata
         return SensorReadings(
-            t_s=self.t_s,
-            gyro_body=s[gyro : gyro + 3].copy(),
-            accel_body=s[acc : acc + 3].copy(),
-            q_joints=self.data.qpos[self._qj].copy(),
-            dq_joints=self.data.qvel[self._dqj].copy(),
+            t_s=float(d.time),
+            gyro_body=s[self._gyro].copy(),
+            accel_body=s[self._acc].copy(),
+            q_joints=d.qpos[self._qj].copy(),
+            dq_joints=d.qvel[self._dqj].copy(),
             foot_contact=s[self._touch_adr] > self.config.contact_threshold_n,
             oracle=self.ground_truth() if self.config.oracle else None,
         )
 
     def base_state(self) -> BaseState:
         d = self.data
-        quat = d.qpos[3:7].copy()
-        R = d.xmat[self._trunk_id].reshape(3, 3).copy()
+        qpos, qvel = d.qpos, d.qvel
         return BaseState(
-            p_world=d.qpos[0:3].copy(),
-            quat_wxyz=quat,
-            R_world_body=R,
-            v_world=d.qvel[0:3].copy(),  # MuJoCo free joint: linear velocity in world
-            omega_body=d.qvel[3:6].copy(),  # ... and angular velocity in the body frame
+            p_world=qpos[0:3].copy(),
+            quat_wxyz=qpos[3:7].copy(),
+            R_world_body=d.xmat[self._trunk_id].reshape(3, 3).copy(),
+            v_world=qvel[0:3].copy(),  # MuJoCo free joint: linear velocity in world
+            omega_body=qvel[3:6].copy(),  # ... and angular velocity in the body frame
         )
 
     def ground_truth(self) -> GroundTruth:
         d = self.data
         touching = self.robot_geoms_in_contact()
         return GroundTruth(
-            t_s=self.t_s,
+            t_s=float(d.time),
             base=self.base_state(),
             q_joints=d.qpos[self._qj].copy(),
             dq_joints=d.qvel[self._dqj].copy(),
-            p_feet_world=d.site_xpos[self._foot_site].copy(),
+            p_feet_world=d.site_xpos[self._foot_site],  # fancy indexing copies
             foot_contact=self._feet_among(touching),
             robot_geoms_in_contact=touching,
         )
 
     def robot_geoms_in_contact(self) -> np.ndarray:
         """Robot geom ids touching the environment (one entry per contact)."""
-        g = self.data.contact.geom  # (ncon, 2)
-        robot = self._robot_geom[g]
-        mixed = robot[:, 0] != robot[:, 1]
-        # The robot's geom of each mixed pair: column 0 where it is the robot's, else 1.
-        return np.where(robot[mixed, 0], g[mixed, 0], g[mixed, 1])
+        d = self.data
+        if d.ncon == 0:
+            return np.zeros(0, dtype=np.int64)
+        robot = self._robot_geom_list
+        # The robot's geom of each mixed pair (one geom the robot's, the other not); a few
+        # contacts at a time, so plain Python beats a chain of small array operations.
+        out = [a if robot[a] else b for a, b in d.contact.geom.tolist() if robot[a] != robot[b]]
+        return np.array(out, dtype=np.int64)
 
     def foot_contact_truth(self) -> np.ndarray:
         """(4,) bool: each foot geom touches the environment (not the robot itself)."""
         return self._feet_among(self.robot_geoms_in_contact())
 
     def _feet_among(self, robot_geoms: np.ndarray) -> np.ndarray:
-        touching = np.zeros(self.model.ngeom, dtype=bool)
-        touching[robot_geoms] = True
-        return touching[self._foot_geom]
+        touching = set(robot_geoms.tolist())
+        return np.array([g in touching for g in self._foot_geom_list], dtype=bool)
 
     @property
     def foot_geom_ids(self) -> np.ndarray:
         return self._foot_geom.copy()
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """No NaN or inf in ``a``: one sum (finite iff every entry is, short of an overflow of
+    huge entries, which the exact elementwise test then clears)."""
+    return math.isfinite(float(a.sum())) or bool(np.isfinite(a).all())
