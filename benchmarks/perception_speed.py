@@ -10,7 +10,9 @@ transformed with the *true* pose and fused into the default map (1.25 cm cells, 
 
 Timings (one thread; BLAS pinned before numpy loads): ``transform`` (camera points →
 world points with variances), ``fuse`` (move the window + Kalman fusion), ``segment``
-(snapshot + segmentation + FootholdMap). Median and 95th percentile over the walk.
+(snapshot + segmentation + FootholdMap). Each noisy frame is processed ``--repeat`` times
+on copies of the map and the fastest time kept (robust to a busy machine); median and
+95th percentile over the walk, with the load average printed beside them.
 
 Scores every 10th frame over the *seen region* (the cells whose centre, at the stone
 tops' level, was inside some frame's image, less those within the 5 cm margin of that
@@ -34,6 +36,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import copy  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -97,13 +100,19 @@ def scores(
     return out
 
 
-def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], dict]:
+def run(kind: str, seed: int, max_frames: int, repeat: int) -> tuple[dict[str, list[float]], dict]:
     terrain = make_terrain(TerrainConfig(kind=kind, seed=seed))
     world = World(terrain)
     ext = CameraExtrinsics.from_mujoco(world.model)
     rng = np.random.default_rng(seed)
     maps = {v: ElevationMap() for v in VARIANTS}
-    times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": [], "points": []}
+    times: dict[str, list[float]] = {
+        "transform": [],
+        "fuse": [],
+        "segment": [],
+        "update": [],
+        "points": [],
+    }
     acc: dict[str, dict[str, list[float]]] = {v: {} for v in VARIANTS}
     cams: list = []
     fovy = float(world.model.cam_fovy[world.model.camera("depth_camera").id])
@@ -119,18 +128,28 @@ def run(kind: str, seed: int, max_frames: int) -> tuple[dict[str, list[float]], 
         noisy = add_noise(depth.points_cam, rng, 0.01)
         for v in VARIANTS:
             pts, var = (depth.points_cam, depth.var_range_m2) if v == "clean" else noisy
-            t0 = time.perf_counter()
-            cloud = camera_points_to_world(pts, var, ext, pose)
-            t1 = time.perf_counter()
-            maps[v].update(cloud, pose)
-            t2 = time.perf_counter()
-            if v == "noisy":
-                times["transform"].append(t1 - t0)
-                times["fuse"].append(t2 - t1)
+            if v != "noisy":
+                maps[v].update(camera_points_to_world(pts, var, ext, pose), pose)
+            else:  # timed: the same frame `repeat` times on copies of the map, the fastest
+                best = [np.inf, np.inf, np.inf, np.inf]
+                before = maps[v]
+                for _ in range(repeat):
+                    m = copy.deepcopy(before)
+                    t0 = time.perf_counter()
+                    cloud = camera_points_to_world(pts, var, ext, pose)
+                    t1 = time.perf_counter()
+                    m.update(cloud, pose)
+                    t2 = time.perf_counter()
+                    FootholdMap.from_segmentation(segment_steppable(m.snapshot()))
+                    t3 = time.perf_counter()
+                    laps = (t1 - t0, t2 - t1, t3 - t2, t2 - t0)
+                    best = [min(b, t) for b, t in zip(best, laps, strict=True)]
+                maps[v] = m
+                times["transform"].append(best[0])
+                times["fuse"].append(best[1])
+                times["segment"].append(best[2])
+                times["update"].append(best[3])
                 times["points"].append(float(len(cloud)))
-                t3 = time.perf_counter()
-                FootholdMap.from_segmentation(segment_steppable(maps[v].snapshot()))
-                times["segment"].append(time.perf_counter() - t3)
             if k % SCORE_EVERY == SCORE_EVERY - 1:
                 for name, value in scores(maps[v], terrain, x, cams, fovy).items():
                     acc[v].setdefault(name, []).append(value)
@@ -142,29 +161,28 @@ def main() -> None:
     parser.add_argument("--kinds", nargs="+", default=["aligned", "staggered", "random", "flat"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-frames", type=int, default=0, help="0: the whole course")
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="time each frame this many times, keep the fastest"
+    )
     args = parser.parse_args()
     print(f"perception: {platform.processor() or platform.machine()}, numpy {np.__version__}")
     print(
         "default map 1.25 cm cells, 2.4 m x 2.4 m (192 x 192); 424 x 240 depth, 30 Hz, "
         "0.3 m/s, true pose"
     )
-    all_times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": []}
+    all_times: dict[str, list[float]] = {"transform": [], "fuse": [], "segment": [], "update": []}
     rows = []
     for kind in args.kinds:
-        times, acc = run(kind, args.seed, args.max_frames)
+        times, acc = run(kind, args.seed, args.max_frames, max(1, args.repeat))
         for key in all_times:
             all_times[key] += times[key]
         rows.append((kind, len(times["fuse"]), np.median(times["points"]), acc))
     print(f"\nload average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print("time per frame (ms)      median    p95    min")
+    print(f"time per frame (ms, fastest of {max(1, args.repeat)} per frame)  median    p95    min")
     for key, values in all_times.items():
         ms = 1e3 * np.asarray(values)
-        print(f"  {key:<22}{np.median(ms):8.2f}{np.percentile(ms, 95):7.2f}{ms.min():7.2f}")
-    total = 1e3 * (np.asarray(all_times["transform"]) + np.asarray(all_times["fuse"]))
-    print(
-        f"  {'update (transform+fuse)':<22}{np.median(total):8.2f}"
-        f"{np.percentile(total, 95):7.2f}{total.min():7.2f}"
-    )
+        name = "update (transform+fuse)" if key == "update" else key
+        print(f"  {name:<24}{np.median(ms):8.2f}{np.percentile(ms, 95):7.2f}{ms.min():7.2f}")
     print("\naccuracy (mean over the walk; RMSE mm; IoU truth / tolerant / per-box)")
     for kind, n, pts, acc in rows:
         print(f"  {kind} ({n} frames, ~{pts:.0f} points/frame)")

@@ -33,6 +33,8 @@ peaks (measured: 93 % of the steps inside, time-averaged NEES 4.6).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.stats import chi2
@@ -110,14 +112,12 @@ def _run(seed: int, cfg: BaseEstimatorConfig, readings: list[SensorReadings]) ->
     for r in readings[1:]:
         root_dt = np.sqrt(r.t_s - t_prev)
         t_prev = r.t_s
-        noisy = SensorReadings(
-            r.t_s,
-            r.gyro_body + b_g + rng.normal(0.0, f.gyro_noise_density / root_dt, 3),
-            r.accel_body + b_a + rng.normal(0.0, f.accel_noise_density / root_dt, 3),
-            r.q_joints + rng.normal(0.0, cfg.encoder_std_rad, 12),
-            r.dq_joints,
-            r.foot_contact,
-            None,
+        noisy = dataclasses.replace(
+            r,
+            gyro_body=r.gyro_body + b_g + rng.normal(0.0, f.gyro_noise_density / root_dt, 3),
+            accel_body=r.accel_body + b_a + rng.normal(0.0, f.accel_noise_density / root_dt, 3),
+            q_joints=r.q_joints + rng.normal(0.0, cfg.encoder_std_rad, 12),
+            oracle=None,
         )
         e = est.update(noisy)
         assert r.oracle is not None
