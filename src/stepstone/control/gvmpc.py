@@ -33,9 +33,11 @@ problem is set up per contact pattern (:class:`_PatternQp`, cached, at most
 of the one that fits (OSQP ``update``, no re-setup).  All patterns share one diagonal
 scaling of the variables and rows (Ruiz equilibration, the same algorithm OSQP runs,
 computed once from the first problem), so OSQP itself runs unscaled: an update then costs
-only the numerical refactorisation, not OSQP's ten scaling passes, and a warm start
-(the previous primal and dual solution, in the shared scaled coordinates, mapped onto the
-pattern's variables) needs no conversion.
+only the numerical refactorisation, not OSQP's ten scaling passes.  Each solve is
+warm-started: from the previous cycle's solution if its pattern is unchanged, else from
+the pattern's own last solution if that is recent (in a periodic gait, the same phase one
+period earlier), else from the previous cycle's primal and dual solution mapped onto the
+pattern's variables (in the shared scaled coordinates, no conversion needed).
 
 This is exactly the QP above (tested against a direct assembly of it); the small α term
 (toward λ̄_k, the reference force split evenly over the feet in contact) only makes the
@@ -76,12 +78,13 @@ RUIZ_ITERATIONS = 10  # as OSQP's default ``scaling``
 _ACCEPTED = ("solved",)
 # OSQP settings (eps and max_iter come from MpcConfig), chosen on recorded trot problems
 # (benchmarks/mpc_speed.py): rho = 0.01 is near OSQP's own estimate for this scaled
-# problem, and the relaxation alpha = 1.4 needs ~14 iterations where the default 1.6
-# needs ~21, for force errors (against a 1e-9 solve) well below what OSQP's defaults
-# gave; convergence is tested every 7 iterations (a test costs about one iteration; a
-# solve in an unchanged contact pattern needs ~13, after a pattern change ~22); rho adapts
-# only in the rare solves that need more than 50 iterations, at a fixed interval (OSQP's
-# default ties it to timing, which makes the iterations non-deterministic).
+# problem, and the relaxation alpha = 1.4 needs ~13 iterations where the default 1.6 needs
+# ~21, for force errors (against a 1e-9 solve) well below what OSQP's defaults gave.
+# Warm-started as below, nearly every solve converges within 14 iterations, so
+# convergence is tested every 14 (a test costs about one iteration; a solve that needs
+# more goes on to 28).  rho adapts only in the rare solves that need more than 50
+# iterations, at a fixed interval (OSQP's default ties it to timing, which makes the
+# iterations non-deterministic).
 OSQP_SETTINGS: dict[str, Any] = {
     "verbose": False,
     "warm_starting": True,
@@ -89,9 +92,14 @@ OSQP_SETTINGS: dict[str, Any] = {
     "scaling": 0,  # the problem arrives scaled (shared Ruiz scaling, see the module docstring)
     "rho": 0.01,
     "alpha": 1.4,
-    "check_termination": 7,
+    "check_termination": 14,
     "adaptive_rho_interval": 50,
 }
+# A pattern solved at most this many cycles ago warm-starts from its own last solution
+# (in a periodic gait: the same phase, one period earlier, which is closer than the last
+# cycle's solution of a different pattern: ~13 iterations instead of ~22); older or
+# never-solved patterns start from the last cycle's solution mapped onto their variables.
+OWN_WARM_START_MAX_AGE = 64
 
 
 def static_forces(params: RigidBodyParams, contact: np.ndarray) -> FloatArray:
@@ -247,6 +255,10 @@ class _PatternQp:
                 A.add(r0 + 6 + s3, cp + 6 + a6[None], rot + 6 * s3 + a6[None])  # η rows
                 A.add(r0 + 9 + s3, cp + 9 + t3, rot + 6 * (3 + s3) + 3 + t3)  # ω rows
         # Contact forces (k < M): dynamics columns, friction rows, cost blocks.
+        by_step: dict[int, list[tuple[int, int]]] = {}
+        for k, leg, c0 in lam_cols:
+            by_step.setdefault(k, []).append((leg, c0))
+        rows3, cols3 = np.repeat(a3, 3), np.tile(a3, 3)
         for j, (k, leg, c0) in enumerate(lam_cols):
             r0 = 12 * k
             A.add(r0 + 3 + a3, c0 + a3, L.a_minus_dt_m)
@@ -257,12 +269,11 @@ class _PatternQp:
             A.add(fr + np.arange(4), c0 + 2, L.a_minus_mu)
             A.add(fr + 4, c0 + 2, L.a_one)
             # Cost block of step k: 2(G_iᵀRG_j + αδ_ij) for the feet i ≤ j in contact.
-            for k2, leg2, c2 in lam_cols:
-                if k2 == k and c2 >= c0:
+            for leg2, c2 in by_step[k]:
+                if c2 >= c0:
                     blk = L.p_lam + 9 * (16 * k + 4 * leg + leg2)
-                    rr, cc = np.broadcast_arrays(c0 + s3, c2 + t3)
-                    keep = (rr <= cc).ravel()  # upper triangle
-                    P.add(rr.ravel()[keep], cc.ravel()[keep], (blk + 3 * s3 + t3).ravel()[keep])
+                    keep = (c0 + s3 <= c2 + t3).ravel()  # upper triangle
+                    P.add(rows3[keep] + c0, cols3[keep] + c2, (blk + 3 * s3 + t3).ravel()[keep])
             var_full[c0 : c0 + 3] = L.x_lam + 3 * (4 * k + leg) + a3
             row_full[fr : fr + 5] = nx + 5 * (4 * k + leg) + np.arange(5)
         # Free wrench deviations (k >= M, the paper's form).
@@ -287,6 +298,7 @@ class _PatternQp:
         self.q_raw = np.zeros(n_var)
         self.settings = settings
         self.solver: osqp.OSQP | None = None
+        self.solved_at: int | None = None  # Gvmpc.solves at this pattern's last good solve
         self._raw: Any = None  # the compiled solver behind osqp.OSQP, if it has the calls
         self.scaling: _Scaling | None = None
 
@@ -407,6 +419,7 @@ class Gvmpc:
         self._x_full = np.zeros(L.n_full)
         self._y_full = np.zeros(L.m_full)
         self._scaling: _Scaling | None = None
+        self._full: _PatternQp | None = None
         self._patterns: OrderedDict[bytes, _PatternQp] = OrderedDict()
         self._current: _PatternQp | None = None  # the pattern of the last good solve
         self._last_good: tuple[FloatArray, np.ndarray] | None = None
@@ -450,18 +463,26 @@ class Gvmpc:
         controller knows its gait), so the first cycle of each does not pay the setup."""
         for contact in contact_patterns:
             self._pattern(np.asarray(contact, dtype=bool))
+        self._full_pattern()
+
+    def _full_pattern(self) -> _PatternQp:
+        """The pattern with every foot in contact at every step (no OSQP problem): the
+        structure the shared scaling is computed on."""
+        if self._full is None:
+            cfg = self.config
+            self._full = _PatternQp(
+                np.ones((self._M, 4), dtype=bool),
+                self._N,
+                self._layout,
+                cfg.friction_mu,
+                cfg.max_normal_force_n,
+                self._settings,
+            )
+        return self._full
 
     def _make_scaling(self, problem: MpcProblem) -> _Scaling:
         """Ruiz scaling of the full problem (every foot in contact) with this cycle's values."""
-        cfg = self.config
-        full = _PatternQp(
-            np.ones((self._M, 4), dtype=bool),
-            self._N,
-            self._layout,
-            cfg.friction_mu,
-            cfg.max_normal_force_n,
-            self._settings,
-        )
+        full = self._full_pattern()
         self._update(problem, full, scaled=False)
         P, A = full.matrices(self._a_src, self._p_src)
         s = _ruiz(P, full.q_raw, A, RUIZ_ITERATIONS)
@@ -580,7 +601,9 @@ class Gvmpc:
         t1 = time.perf_counter()
         if ok_data:
             qp.update(ax, px)
-            if qp is not self._current:  # another pattern solved last: map its solution over
+            if qp is not self._current and (
+                qp.solved_at is None or self.solves - qp.solved_at > OWN_WARM_START_MAX_AGE
+            ):  # no recent solution of its own: map the last cycle's over
                 qp.warm_start(*self._warm_start_point(qp, problem))
             t1 = time.perf_counter()
             status, iters, x, y = qp.solve()
@@ -591,6 +614,7 @@ class Gvmpc:
         if ok and scaling is not None:
             assert x is not None and y is not None
             self._current = qp
+            qp.solved_at = self.solves
             L = self._layout
             self._x_full[L.x_lam : L.x_wrench] = 0.0
             self._x_full[qp.var_full] = x
@@ -603,6 +627,7 @@ class Gvmpc:
             return MpcSolution(lam, status, t2 - t1, t2 - t0, None, predicted, iters)
         self._fallbacks += 1
         self._current = None  # warm-start the next solve from the last good solution
+        qp.solved_at = None  # and never from this pattern's failed iterate
         if self._last_good is not None and np.array_equal(self._last_good[1], contact):
             forces = self._last_good[0].copy()
             return MpcSolution(forces, status, t2 - t1, t2 - t0, "last_good", None, iters)
