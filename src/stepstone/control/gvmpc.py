@@ -491,11 +491,9 @@ class Gvmpc:
         d[full.var_full], e[full.row_full] = s.d, s.e
         return _Scaling(d, e, s.c)
 
-    def _warm_start_point(
-        self, qp: _PatternQp, problem: MpcProblem
-    ) -> tuple[FloatArray, FloatArray]:
-        """(x, y) for a pattern other than the last one solved: the last solution, in the
-        shared scaled coordinates, restricted to this pattern's variables and rows."""
+    def _mapped_warm_start(self, qp: _PatternQp) -> tuple[FloatArray, FloatArray]:
+        """(x, y) for a pattern without a recent solution of its own: the last good
+        solution, in the shared scaled coordinates, restricted to its variables and rows."""
         return self._x_full[qp.var_full], self._y_full[qp.row_full]
 
     # --- one cycle -------------------------------------------------------------------
@@ -604,7 +602,7 @@ class Gvmpc:
             if qp is not self._current and (
                 qp.solved_at is None or self.solves - qp.solved_at > OWN_WARM_START_MAX_AGE
             ):  # no recent solution of its own: map the last cycle's over
-                qp.warm_start(*self._warm_start_point(qp, problem))
+                qp.warm_start(*self._mapped_warm_start(qp))
             t1 = time.perf_counter()
             status, iters, x, y = qp.solve()
         t2 = time.perf_counter()

@@ -77,13 +77,6 @@ def bezier_weights(s: float, duration_s: float) -> FloatArray:
     )  # fmt: skip
 
 
-def bezier_basis(s: float) -> tuple[FloatArray, FloatArray]:
-    """Bernstein weights at phase ``s`` in [0, 1] of the position (6,) and of dB/ds (5,):
-    ``position = b5 @ control_points``, ``velocity = b4 @ velocity_control_points /
-    duration`` -- one evaluation for every swing leg at the same phase."""
-    return _bernstein(_BINOM5, s), _bernstein(_BINOM4, s)
-
-
 class SwingTrajectory:
     """Foot path from ``p_start_world`` (lift-off) to ``p_end_world`` (touchdown).
 
