@@ -9,10 +9,12 @@ heading drift (unwrapped yaw change minus the commanded yaw rate x time) and lat
 over the window, the real-time factor with the log on, the controller's time per step, the
 MPC solve/update medians and the fallbacks, beside the targets and an outside reference.
 ``--variants`` adds GVMPC's (force_form, linearization) variants at 1.0 m/s and turning at
-1.0 rad/s. Trials run two at a time in a process pool (``--serial``: one at a time, for a
+1.0 rad/s; ``--library`` both MPCs tracking the gait library's equal-step trot
+(:mod:`stepstone.planning.library_reference`, ≤ 0.51 m/s) instead of the nominal
+reference. Trials run two at a time in a process pool (``--serial``: one at a time, for a
 real-time factor without a neighbour). BLAS is pinned to one thread before numpy loads.
 
-    python benchmarks/flat_trot.py [--variants] [--serial] [--quick] [--seconds 20]
+    python benchmarks/flat_trot.py [--variants] [--library] [--serial] [--quick] [--seconds 20]
 """
 
 from __future__ import annotations
@@ -63,12 +65,14 @@ class Trial:
     window_s: float
     force_form: str = DEFAULT_FORM
     linearization: str = DEFAULT_LIN
+    reference: str = "nominal"
 
     @property
     def label(self) -> str:
+        lib = " +library" if self.reference == "library" else ""
         if self.mpc == "convex":
-            return "convex"
-        return f"gvmpc {self.force_form}/{self.linearization}"
+            return "convex" + lib
+        return f"gvmpc {self.force_form}/{self.linearization}" + lib
 
     @property
     def straight(self) -> bool:
@@ -90,7 +94,9 @@ def run_one(trial: Trial) -> dict[str, Any]:
     mpc_config = MpcConfig(force_form=trial.force_form, linearization=trial.linearization)
     command = VelocityCommand(vx_mps=trial.vx_mps, yaw_rate_radps=trial.yaw_rate_radps)
     controller = TrotController(
-        TrotControllerConfig(mpc=trial.mpc, mpc_config=mpc_config, command=command)
+        TrotControllerConfig(
+            mpc=trial.mpc, mpc_config=mpc_config, command=command, reference=trial.reference
+        )
     )
     step_s = [0.0]
     inner = controller.step
@@ -171,6 +177,13 @@ def build_trials(args: argparse.Namespace) -> list[Trial]:
             trials.append(Trial("main", mpc, vx, 0.0, dur, settle, window))
         for vx, w in turns:
             trials.append(Trial("main", mpc, vx, w, dur, settle, window))
+    if args.library:  # the gait library's equal-step trots cover about ±0.51 m/s
+        lib_cmds = ((0.25, 0.0), (0.5, 0.0), (0.0, 0.5), (0.25, 0.5))
+        for mpc in ("gvmpc", "convex"):
+            for vx, w in lib_cmds[:1] if args.quick else lib_cmds:
+                trials.append(
+                    Trial("library", mpc, vx, w, dur, settle, window, reference="library")
+                )
     if args.variants:
         commands = ((1.0, 0.0),) if args.quick else ((1.0, 0.0), (0.0, 1.0), (0.25, 1.0))
         for vx, w in commands:
@@ -273,6 +286,9 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="trial length, s")
     parser.add_argument("--settle", type=float, default=2.0, help="settling before the window")
     parser.add_argument("--variants", action="store_true", help="also GVMPC's four variants")
+    parser.add_argument(
+        "--library", action="store_true", help="also both MPCs tracking the gait library's trot"
+    )
     parser.add_argument("--serial", action="store_true", help="one trial at a time (RTF)")
     parser.add_argument("--quick", action="store_true", help="smoke run: 5 s trials, 0.5 m/s")
     args = parser.parse_args()
@@ -309,6 +325,9 @@ def main() -> None:
     variant_rows = [results[t] for t in trials if t.group == "variants"]
     if variant_rows:
         print_table("GVMPC variants (force_form/linearization)", variant_rows)
+    library_rows = [results[t] for t in trials if t.group == "library"]
+    if library_rows:
+        print_table("Gait-library reference (equal-step library gait at the command)", library_rows)
     print_legend(trials, args.serial)
     print(f"total wall time {time.perf_counter() - t0:.0f} s")
     if source_fingerprint() != fingerprint:

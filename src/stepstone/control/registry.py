@@ -23,11 +23,11 @@ class ControllerEntry:
     description: str
 
 
-def _trot(mpc: str) -> Callable[[VelocityCommand], Controller]:
+def _trot(mpc: str, reference: str = "nominal") -> Callable[[VelocityCommand], Controller]:
     def make(command: VelocityCommand) -> Controller:
         from stepstone.control.trot import TrotController, TrotControllerConfig
 
-        return TrotController(TrotControllerConfig(mpc=mpc, command=command))
+        return TrotController(TrotControllerConfig(mpc=mpc, command=command, reference=reference))
 
     return make
 
@@ -41,6 +41,12 @@ CONTROLLERS: dict[str, ControllerEntry] = {
     ),
     "convex": ControllerEntry(
         _trot("convex"), True, "trot: Jacobian-linearized convex MPC + Bézier swing legs"
+    ),
+    "gvmpc-library": ControllerEntry(
+        _trot("gvmpc", "library"), True, "trot: GVMPC tracking the gait library's trot"
+    ),
+    "convex-library": ControllerEntry(
+        _trot("convex", "library"), True, "trot: convex MPC tracking the gait library's trot"
     ),
 }
 

@@ -31,6 +31,7 @@ from stepstone.control.stance import clip_torques
 from stepstone.control.swing import SwingConfig, SwingTrajectory, bezier_weights
 from stepstone.errors import ConfigError, check_choice, check_range
 from stepstone.planning.gait_schedule import PHASE_CONTACTS, GaitPhase, TrotConfig, TrotSchedule
+from stepstone.planning.library_reference import LibraryReference
 from stepstone.planning.nominal_reference import (
     NominalReference,
     ReferenceConfig,
@@ -44,6 +45,7 @@ from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.types import BaseState, BoolArray, FloatArray, SensorReadings
 
 MPC_KINDS = ("gvmpc", "convex")
+REFERENCES = ("nominal", "library")
 
 
 def make_mpc(kind: str, config: MpcConfig) -> StanceMpc:
@@ -90,9 +92,15 @@ class TrotControllerConfig:
     max_velocity_correction_mps: float = 0.3
     early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
     freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
+    # "nominal": constant-velocity reference (planning.nominal_reference); "library": the
+    # gait library's equal-step trot at the commanded speed, whose phase durations then
+    # replace ``trot`` (planning.library_reference); ``library_path`` None: the shipped one.
+    reference: str = "nominal"
+    library_path: str | None = None
 
     def __post_init__(self) -> None:
         check_choice("mpc", self.mpc, MPC_KINDS)
+        check_choice("reference", self.reference, REFERENCES)
         check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
         check_range("velocity_integral_gain", self.velocity_integral_gain, 0.0, 20.0)
         check_range("max_velocity_correction_mps", self.max_velocity_correction_mps, 0.0, 1.0)
@@ -104,21 +112,28 @@ class TrotController:
     """Satisfies :class:`stepstone.sim.loop.Controller`."""
 
     def __init__(self, config: TrotControllerConfig | None = None) -> None:
-        self.config = config or TrotControllerConfig()
-        cfg = self.config
-        self.name = f"trot-{cfg.mpc}"
+        cfg = config or TrotControllerConfig()
+        ref_config = ReferenceConfig(
+            horizon=cfg.mpc_config.horizon,
+            dt_s=cfg.mpc_config.dt_s,
+            raibert_gain_s=cfg.raibert_gain_s,
+        )
+        self.reference: NominalReference | LibraryReference
+        if cfg.reference == "library":
+            from stepstone.library.gait_library import GaitLibrary
+
+            library = GaitLibrary.load(cfg.library_path)
+            self.reference = LibraryReference(library, cfg.command, ref_config)
+            cfg = replace(cfg, trot=self.reference.trot_config)  # the gait's own timing
+        else:
+            self.reference = NominalReference(ref_config)
+        self.config = cfg
+        self.name = f"trot-{cfg.mpc}" + ("-library" if cfg.reference == "library" else "")
         self.mpc = make_mpc(cfg.mpc, cfg.mpc_config)
         self.schedule = TrotSchedule(cfg.trot)
         prepare = getattr(self.mpc, "prepare", None)
         if prepare is not None:  # GVMPC: set up the gait's QP patterns now, not mid-trot
             prepare(nominal_contact_patterns(cfg))
-        self.reference = NominalReference(
-            ReferenceConfig(
-                horizon=cfg.mpc_config.horizon,
-                dt_s=cfg.mpc_config.dt_s,
-                raibert_gain_s=cfg.raibert_gain_s,
-            )
-        )
         self._kin = LegKinematics()
         self._com_body = a1_single_body().com_offset_body_m
         self._forces = np.zeros((4, 3))
@@ -253,7 +268,7 @@ class TrotController:
         contact_now: np.ndarray,
     ) -> None:
         mc = self.config.mpc_config
-        ref = self.reference.trajectory(desired, self._reference_command())
+        ref = self.reference.trajectory(desired, self._reference_command(), tau_s)
         contact_h = self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
         for leg in np.flatnonzero(contact_now & ~contact_h[0]):  # landed early: stance
             stance_rows = np.flatnonzero(contact_h[:, leg])

@@ -128,8 +128,11 @@ class NominalReference:
         v = R @ np.array([cmd.vx_mps, cmd.vy_mps, 0.0])
         return p, v, R
 
-    def trajectory(self, state: RigidBodyState, cmd: VelocityCommand) -> list[RigidBodyState]:
-        """The N+1 reference states at t, t + dt, ..., t + N dt for the MPC."""
+    def trajectory(
+        self, state: RigidBodyState, cmd: VelocityCommand, tau_s: float = 0.0
+    ) -> list[RigidBodyState]:
+        """The N+1 reference states at t, t + dt, ..., t + N dt for the MPC (``tau_s``,
+        the schedule time, does not matter to a constant-velocity reference)."""
         dt = self.config.dt_s
         return [self.state_at(state, cmd, k * dt) for k in range(self.config.horizon + 1)]
 
