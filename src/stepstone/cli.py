@@ -43,7 +43,9 @@ def _fail(exc: StepstoneError) -> None:
 def run(
     terrain: Kind = "random",
     seed: Seed = 0,
-    controller: Annotated[str, typer.Option(help="stand | gvmpc | convex")] = "stand",
+    controller: Annotated[
+        str, typer.Option(help="stand | gvmpc | convex | gvmpc-library | convex-library")
+    ] = "stand",
     duration: Annotated[float, typer.Option(help="time limit, simulated seconds")] = 5.0,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/latest"),
     video: Annotated[bool, typer.Option(help="render a video if OpenGL is available")] = True,
