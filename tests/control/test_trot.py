@@ -19,6 +19,27 @@ def _yaw(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
+@pytest.mark.parametrize("compensate", [True, False])
+def test_leg_gravity_compensation_removes_most_of_the_height_offset(compensate: bool) -> None:
+    """Trot in place: the trunk (CoM reference 0.269 m, i.e. trunk origin ≈ 0.288 m) rides
+    ≈ 1.4 cm high when the legs' own weight is not compensated, ≈ 0.3 cm with it."""
+    from stepstone.control.body_model import a1_single_body
+
+    world = World(make_terrain(TerrainConfig(kind="flat", seed=0)), WorldConfig(oracle=True))
+    cfg = TrotControllerConfig(leg_gravity_compensation=compensate)
+    result = run_trial(world, TrotController(cfg), RunConfig(duration_s=3.0))
+    assert result.outcome.kind is OutcomeKind.TIMEOUT, result.outcome.reason
+    assert result.log is not None
+    log = result.log.arrays()
+    z = log["base_p_world"][log["t_s"] > 1.5, 2].mean()
+    target = cfg.command.height_m - a1_single_body().com_offset_body_m[2]
+    print(f"gravity compensation {compensate}: trunk {z:.4f} m, target {target:.4f} m")
+    if compensate:
+        assert abs(z - target) < 0.006
+    else:
+        assert z - target > 0.01  # the offset the compensation removes
+
+
 @pytest.mark.parametrize("mpc", ["gvmpc", "convex"])
 def test_trots_at_half_a_metre_per_second(mpc: str) -> None:
     world = World(make_terrain(TerrainConfig(kind="flat", seed=0)), WorldConfig(oracle=True))
@@ -82,7 +103,8 @@ def test_bad_config_names_the_parameter(kwargs: dict, name: str) -> None:
 
 def test_step_torques_equal_the_public_stance_and_swing_maps() -> None:
     """The controller's fused per-step path (all legs in one product) against the per-leg
-    public functions: stance_torques, SwingTrajectory, world_to_body_target, swing_torques."""
+    public functions: stance_torques, SwingTrajectory, world_to_body_target, swing_torques,
+    plus the legs' gravity torques (LegKinematics.gravity_torques)."""
     from stepstone.control.stance import clip_torques, stance_torques
     from stepstone.control.swing import SwingTrajectory, swing_torques, world_to_body_target
     from stepstone.robot.kinematics import LegKinematics
@@ -123,7 +145,8 @@ def test_step_torques_equal_the_public_stance_and_swing_maps() -> None:
                 J[leg], p_body[leg], J[leg] @ dq[leg], p_d, v_d, cfg.swing.kp, cfg.swing.kd
             )
             n_swing += 1
-        np.testing.assert_allclose(out, clip_torques(ref.ravel())[0], rtol=1e-12, atol=1e-9)
+        with_gravity = ref.ravel() + kin.gravity_torques(q, R)  # leg_gravity_compensation
+        np.testing.assert_allclose(out, clip_torques(with_gravity)[0], rtol=1e-12, atol=1e-9)
     assert n_swing > 20
 
 

@@ -93,8 +93,8 @@ def test_trot_with_the_library_reference_tracks_the_command() -> None:
     assert abs(v[:, 0].mean() - 0.3) < 0.05
     z = log["base_p_world"][late, 2]
     # The library gaits stand tall (γ's trunk height ≈ 0.299 m, the NLP's bound 0.30 m).
-    # Measured: the trunk rides ≈ 3 cm above γ (the nominal reference's trot ≈ 1.4 cm
-    # above its own), a steady offset of the MPC loop whose cause is not yet found.
+    # Measured: the trunk rides ≈ 1.8 cm above γ (≈ 3 cm without the legs' gravity
+    # compensation; the nominal reference's trot ≈ 0.3 cm above its own).
     assert 0.29 < z.mean() < 0.34
     assert ctrl.mpc.fallback_count == 0
     assert math.isfinite(float(v.sum()))

@@ -57,3 +57,35 @@ def test_bad_joint_vector_is_rejected(kin: LegKinematics) -> None:
         kin.foot_positions_body(np.zeros(11))
     with pytest.raises(StepstoneError, match="q_joints"):
         kin.foot_positions_body(np.full(12, np.nan))
+
+
+def _potential(kin: LegKinematics, q: np.ndarray, g_body: np.ndarray) -> float:
+    """V(q) = −Σ m_b g·c_b over every body (trunk frame, trunk held), J."""
+    kin.foot_positions_body(q)  # poses the private model
+    m = kin.model.body_mass
+    return float(-np.sum(m * (kin.data.xipos @ g_body)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gravity_torques_are_the_gradient_of_the_potential(kin: LegKinematics, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    lo, hi = a1.JOINT_RANGES_RAD[:, 0], a1.JOINT_RANGES_RAD[:, 1]
+    q = rng.uniform(lo + 0.1, np.minimum(hi - 0.1, lo + 2.5))
+    roll, pitch = rng.uniform(-0.4, 0.4, 2)
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    R = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]]) @ np.array(
+        [[1, 0, 0], [0, cr, -sr], [0, sr, cr]]
+    )
+    g_body = R.T @ np.array([0.0, 0.0, -9.81])
+    tau = kin.gravity_torques(q, R)
+    eps = 1e-6
+    fd = np.empty(12)
+    for j in range(12):
+        dq = np.zeros(12)
+        dq[j] = eps
+        fd[j] = (_potential(kin, q + dq, g_body) - _potential(kin, q - dq, g_body)) / (2 * eps)
+    np.testing.assert_allclose(tau, fd, atol=1e-7)
+    assert np.abs(tau).max() > 0.1  # the legs do weigh something
+    # Level trunk, nominal stance: the hip (abduction) torques are small, thigh/calf not.
+    level = kin.gravity_torques(a1.NOMINAL_JOINT_ANGLES_RAD, np.eye(3)).reshape(4, 3)
+    assert np.abs(level[:, 1:]).max() > 0.1

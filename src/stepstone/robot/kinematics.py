@@ -27,6 +27,8 @@ class LegKinematics:
         self._site = [self.model.site(f"{n}_foot").id for n in a1.LEG_NAMES]
         self._jacp = np.zeros((3, self.model.nv))
         self._q_posed: FloatArray | None = None
+        self._gravity_world = self.model.opt.gravity.copy()  # the simulator's own g
+        self._bias = np.zeros(self.model.nv)
 
     def _pose(self, q_joints: FloatArray) -> None:
         q = np.asarray(q_joints, dtype=np.float64)
@@ -60,3 +62,17 @@ class LegKinematics:
     ) -> FloatArray:
         """(4, 3) foot positions in the world for a given trunk pose."""
         return np.asarray(p_world) + self.foot_positions_body(q_joints) @ np.asarray(R_world_body).T
+
+    def gravity_torques(self, q_joints: FloatArray, R_world_body: FloatArray) -> FloatArray:
+        """(12,) joint torques that hold the legs against gravity with the trunk held, N m.
+
+        MuJoCo's recursive Newton–Euler on the private model at rest, with gravity turned
+        into the trunk frame (Rᵀ g): each joint carries the gravity wrench of the links
+        below it.  Adding these to −Jᵀλ makes a stance foot push λ on the ground also when
+        the leg has mass (without them the legs' own weight shows up as extra push).
+        """
+        self._pose(q_joints)
+        R = np.asarray(R_world_body, dtype=np.float64)
+        self.model.opt.gravity[:] = R.T @ self._gravity_world
+        mujoco.mj_rne(self.model, self.data, 0, self._bias)
+        return self._bias[6:].copy()
