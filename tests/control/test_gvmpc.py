@@ -11,36 +11,7 @@ from stepstone.control.gvmpc import Gvmpc
 from stepstone.control.mpc_types import MpcConfig, MpcProblem
 from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState, step_variational
 from stepstone.errors import ConfigError
-
-N, DT = 10, 0.05
-FEET = np.array([[0.18, -0.13, 0.0], [0.18, 0.13, 0.0], [-0.18, -0.13, 0.0], [-0.18, 0.13, 0.0]])
-TROT = np.array([[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 1, 1], [0, 1, 1, 0]], dtype=bool)
-
-
-def _hover(p: np.ndarray, yaw_rate: float = 0.0, vx: float = 0.0) -> list[RigidBodyState]:
-    return [
-        RigidBodyState(
-            p + np.array([vx * k * DT, 0.0, 0.0]),
-            np.array([vx, 0.0, 0.0]),
-            so3.exp([0.0, 0.0, yaw_rate * k * DT]),
-            np.array([0.0, 0.0, yaw_rate]),
-        )
-        for k in range(N + 1)
-    ]
-
-
-def _random_problem(rng: np.random.Generator) -> MpcProblem:
-    ref = _hover(np.array([0.0, 0.0, 0.27]), rng.uniform(-1, 1), rng.uniform(-0.5, 1.0))
-    state = RigidBodyState(
-        ref[0].p_world + rng.normal(scale=0.02, size=3),
-        ref[0].v_world + rng.normal(scale=0.1, size=3),
-        so3.exp(rng.normal(scale=0.15, size=3)),
-        rng.normal(scale=0.5, size=3),
-    )
-    start = rng.integers(0, 4)
-    contact = np.array([TROT[(start + k // 3) % 4] for k in range(N)])
-    feet = np.broadcast_to(FEET + rng.normal(scale=0.02, size=(4, 3)), (N, 4, 3)).copy()
-    return MpcProblem(state, ref, contact, feet)
+from tests.control.mpc_problems import FEET, N, hover, random_problem
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +29,7 @@ def test_every_solution_satisfies_its_constraints(
     rng = np.random.default_rng(7)
     tol = 1e-3 * cfg.max_normal_force_n  # OSQP's eps is relative to the problem's scale
     for _ in range(60):
-        problem = _random_problem(rng)
+        problem = random_problem(rng)
         sol = mpc.solve(problem)
         assert sol.fallback is None, sol.status
         lam = sol.forces_world
@@ -74,7 +45,7 @@ def test_every_solution_satisfies_its_constraints(
 def test_static_hover_splits_the_weight(params: RigidBodyParams, form: str) -> None:
     mpc = Gvmpc(MpcConfig(force_form=form, solver_eps=1e-6), params)
     com = np.array([0.0, 0.0, 0.27])
-    ref = _hover(com)
+    ref = hover(com)
     feet = np.broadcast_to(FEET, (N, 4, 3)).copy()
     sol = mpc.solve(MpcProblem(ref[0], ref, np.ones((N, 4), bool), feet))
     weight = params.mass_kg * 9.81
@@ -90,7 +61,7 @@ def test_it_stabilises_its_own_rigid_body_model(params: RigidBodyParams, form: s
     # 3 cm low, four feet planted; the MPC must bring the body back to the hover.
     mpc = Gvmpc(MpcConfig(force_form=form), params)
     com = np.array([0.0, 0.0, 0.27])
-    ref = _hover(com)
+    ref = hover(com)
     feet = np.broadcast_to(FEET, (N, 4, 3)).copy()
     tilt = np.deg2rad(15.0) * np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
     state = RigidBodyState(com - [0, 0, 0.03], np.zeros(3), so3.exp(tilt), np.zeros(3))
@@ -107,7 +78,7 @@ def test_it_stabilises_its_own_rigid_body_model(params: RigidBodyParams, form: s
 
 def test_failed_solve_falls_back_and_counts(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(3)
-    problem = _random_problem(rng)
+    problem = random_problem(rng)
     starved = Gvmpc(MpcConfig(solver_max_iter=1), params)
     sol = starved.solve(problem)
     assert sol.fallback == "static" and starved.fallback_count == 1
@@ -120,7 +91,7 @@ def test_failed_solve_falls_back_and_counts(params: RigidBodyParams) -> None:
 
 def test_last_good_solution_is_reused_when_the_contacts_match(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(4)
-    problem = _random_problem(rng)
+    problem = random_problem(rng)
     mpc = Gvmpc(MpcConfig(), params)
     good = mpc.solve(problem)
     solver = mpc._solver  # the OSQP problem of this contact pattern
@@ -155,4 +126,4 @@ def test_bad_config_names_the_parameter(kwargs: dict, name: str) -> None:
 def test_wrong_horizon_is_rejected(params: RigidBodyParams) -> None:
     mpc = Gvmpc(MpcConfig(horizon=5), params)
     with pytest.raises(ConfigError, match="horizon"):
-        mpc.solve(_random_problem(np.random.default_rng(0)))
+        mpc.solve(random_problem(np.random.default_rng(0)))

@@ -28,10 +28,7 @@ from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.world import World, WorldConfig
 from stepstone.terrain import TerrainConfig, make_terrain
-
-N, DT = 10, 0.05
-FEET = np.array([[0.18, -0.13, 0.0], [0.18, 0.13, 0.0], [-0.18, -0.13, 0.0], [-0.18, 0.13, 0.0]])
-TROT = np.array([[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 1, 1], [0, 1, 1, 0]], dtype=bool)
+from tests.control.mpc_problems import DT, N, random_problem
 
 
 def full_qp_forces(cfg: MpcConfig, params: RigidBodyParams, problem: MpcProblem) -> np.ndarray:
@@ -124,29 +121,6 @@ def full_qp_forces(cfg: MpcConfig, params: RigidBodyParams, problem: MpcProblem)
     return np.asarray(res.x[nx + nu : nx + nu + 12]).reshape(4, 3)
 
 
-def _random_problem(rng: np.random.Generator) -> MpcProblem:
-    yaw_rate, vx = rng.uniform(-1, 1), rng.uniform(-0.5, 1.0)
-    ref = [
-        RigidBodyState(
-            np.array([vx * k * DT, 0.0, 0.27]),
-            np.array([vx, 0.0, 0.0]),
-            so3.exp([0.0, 0.0, yaw_rate * k * DT]),
-            np.array([0.0, 0.0, yaw_rate]),
-        )
-        for k in range(N + 1)
-    ]
-    state = RigidBodyState(
-        ref[0].p_world + rng.normal(scale=0.02, size=3),
-        ref[0].v_world + rng.normal(scale=0.1, size=3),
-        so3.exp(rng.normal(scale=0.15, size=3)),
-        rng.normal(scale=0.5, size=3),
-    )
-    start = rng.integers(0, 4)
-    contact = np.array([TROT[(start + k // 3) % 4] for k in range(N)])
-    feet = np.broadcast_to(FEET + rng.normal(scale=0.02, size=(4, 3)), (N, 4, 3)).copy()
-    return MpcProblem(state, ref, contact, feet)
-
-
 @pytest.fixture(scope="module")
 def params() -> RigidBodyParams:
     return a1_single_body().params
@@ -178,7 +152,7 @@ def test_reduced_qp_equals_the_full_qp_on_random_problems(
     mpc = Gvmpc(cfg, params)
     rng = np.random.default_rng(11)
     for _ in range(12):
-        problem = _random_problem(rng)
+        problem = random_problem(rng)
         sol = mpc.solve(problem)
         assert sol.fallback is None, sol.status
         np.testing.assert_allclose(
@@ -204,7 +178,7 @@ def test_reduced_qp_equals_the_full_qp_on_recorded_trot_problems(
 
 def test_prepared_patterns_give_the_same_solution(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(5)
-    problems = [_random_problem(rng) for _ in range(8)]
+    problems = [random_problem(rng) for _ in range(8)]
     cold, prepared = Gvmpc(MpcConfig(), params), Gvmpc(MpcConfig(), params)
     prepared.prepare(p.contact for p in problems)
     assert prepared.pattern_count == len({p.contact.tobytes() for p in problems})
@@ -216,7 +190,7 @@ def test_prepared_patterns_give_the_same_solution(params: RigidBodyParams) -> No
 
 def test_non_finite_data_falls_back_instead_of_reaching_osqp(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(6)
-    problem = _random_problem(rng)
+    problem = random_problem(rng)
     mpc = Gvmpc(MpcConfig(), params)
     good = mpc.solve(problem)
     feet = problem.p_feet_world.copy()
@@ -232,7 +206,7 @@ def test_non_finite_data_falls_back_instead_of_reaching_osqp(params: RigidBodyPa
 
 def test_a_non_finite_first_problem_does_not_spoil_the_scaling(params: RigidBodyParams) -> None:
     rng = np.random.default_rng(8)
-    problem = _random_problem(rng)
+    problem = random_problem(rng)
     bad_ref = list(problem.reference)
     bad_ref[2] = RigidBodyState(
         bad_ref[2].p_world, np.array([1e308, 0.0, 0.0]), bad_ref[2].R_world_body, np.zeros(3)

@@ -13,6 +13,7 @@ from stepstone.control.rigid_body import RigidBodyState
 from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.errors import ConfigError
 from stepstone.library import GaitLibrary
+from stepstone.planning.gait_schedule import TrotConfig
 from stepstone.planning.library_reference import LibraryReference, equal_step_gait
 from stepstone.planning.nominal_reference import ReferenceConfig, VelocityCommand, rot_z
 from stepstone.sim.loop import RunConfig, run_trial
@@ -83,7 +84,7 @@ def test_trot_with_the_library_reference_tracks_the_command() -> None:
     world = World(make_terrain(TerrainConfig(kind="flat", seed=0)), WorldConfig(oracle=True))
     ctrl = make_controller("gvmpc-library", VelocityCommand(vx_mps=0.3))
     assert isinstance(ctrl, TrotController)
-    assert ctrl.config.trot.qs_duration_s == pytest.approx(0.03, abs=1e-6)  # the gait's timing
+    assert ctrl.schedule.config.qs_duration_s == pytest.approx(0.03, abs=1e-6)  # the gait's timing
     result = run_trial(world, ctrl, RunConfig(duration_s=4.0))
     assert result.outcome.kind is OutcomeKind.TIMEOUT, result.outcome.reason
     assert result.log is not None
@@ -100,6 +101,8 @@ def test_trot_with_the_library_reference_tracks_the_command() -> None:
     assert math.isfinite(float(v.sum()))
 
 
-def test_bad_reference_name_is_refused() -> None:
+def test_bad_reference_config_is_refused() -> None:
     with pytest.raises(ConfigError, match="reference"):
         TrotControllerConfig(reference="raibert")
+    with pytest.raises(ConfigError, match="phase durations"):
+        TrotControllerConfig(reference="library", trot=TrotConfig(ds_duration_s=0.3))

@@ -61,10 +61,13 @@ def make_mpc(kind: str, config: MpcConfig) -> StanceMpc:
     return ConvexMpc(config, params)
 
 
-def nominal_contact_patterns(config: TrotControllerConfig) -> list[BoolArray]:
+def nominal_contact_patterns(
+    config: TrotControllerConfig, trot: TrotConfig | None = None
+) -> list[BoolArray]:
     """The distinct (N, 4) contact schedules the trot hands its MPC over one gait period,
-    sampled at the MPC rate (early touchdowns add a few more at run time)."""
-    schedule = TrotSchedule(config.trot)
+    sampled at the MPC rate (early touchdowns add a few more at run time); ``trot``
+    overrides ``config.trot`` (the library reference's own timing)."""
+    schedule = TrotSchedule(trot or config.trot)
     mc = config.mpc_config
     n = max(1, round(schedule.period_s / config.mpc_period_s))
     seen: dict[bytes, BoolArray] = {}
@@ -93,8 +96,9 @@ class TrotControllerConfig:
     early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
     freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
     # "nominal": constant-velocity reference (planning.nominal_reference); "library": the
-    # gait library's equal-step trot at the commanded speed, whose phase durations then
-    # replace ``trot`` (planning.library_reference); ``library_path`` None: the shipped one.
+    # gait library's equal-step trot at the commanded speed, whose phase durations are used
+    # instead of ``trot`` (which must then stay at its default; planning.library_reference);
+    # ``library_path`` None: the shipped library.
     reference: str = "nominal"
     library_path: str | None = None
     # Add each leg's gravity torques (trunk held; robot.kinematics.gravity_torques) to its
@@ -106,6 +110,11 @@ class TrotControllerConfig:
     def __post_init__(self) -> None:
         check_choice("mpc", self.mpc, MPC_KINDS)
         check_choice("reference", self.reference, REFERENCES)
+        if self.reference == "library" and self.trot != TrotConfig():
+            raise ConfigError(
+                "reference='library' takes the trot's phase durations from the library "
+                f"gait; leave trot at its default (got {self.trot!r})"
+            )
         check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
         check_range("velocity_integral_gain", self.velocity_integral_gain, 0.0, 20.0)
         check_range("max_velocity_correction_mps", self.max_velocity_correction_mps, 0.0, 1.0)
@@ -129,16 +138,17 @@ class TrotController:
 
             library = GaitLibrary.load(cfg.library_path)
             self.reference = LibraryReference(library, cfg.command, ref_config)
-            cfg = replace(cfg, trot=self.reference.trot_config)  # the gait's own timing
+            trot = self.reference.trot_config  # the gait's own timing
         else:
             self.reference = NominalReference(ref_config)
+            trot = cfg.trot
         self.config = cfg
         self.name = f"trot-{cfg.mpc}" + ("-library" if cfg.reference == "library" else "")
         self.mpc = make_mpc(cfg.mpc, cfg.mpc_config)
-        self.schedule = TrotSchedule(cfg.trot)
+        self.schedule = TrotSchedule(trot)
         prepare = getattr(self.mpc, "prepare", None)
         if prepare is not None:  # GVMPC: set up the gait's QP patterns now, not mid-trot
-            prepare(nominal_contact_patterns(cfg))
+            prepare(nominal_contact_patterns(cfg, trot))
         self._kin = LegKinematics()
         self._com_body = a1_single_body().com_offset_body_m
         self._forces = np.zeros((4, 3))

@@ -49,11 +49,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import casadi as ca
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.library.euler import euler_rate_matrix, euler_zyx_to_quat
 from stepstone.library.replay_types import (
     ReplayConfig,
     ReplayPhase,
@@ -80,26 +82,16 @@ _E_X = np.eye(18)[0]  # the base-x direction of q
 
 
 def quat_from_euler(theta: FloatArray) -> FloatArray:
-    """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ), theta = (φ, θ, ψ) rad."""
-    cr, sr = np.cos(theta[0] / 2), np.sin(theta[0] / 2)
-    cp, sp = np.cos(theta[1] / 2), np.sin(theta[1] / 2)
-    cy, sy = np.cos(theta[2] / 2), np.sin(theta[2] / 2)
-    return np.array(
-        [
-            cy * cp * cr + sy * sp * sr,
-            cy * cp * sr - sy * sp * cr,
-            cy * sp * cr + sy * cp * sr,
-            sy * cp * cr - cy * sp * sr,
-        ]
-    )
+    """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ), theta = (φ, θ, ψ) rad
+    (:func:`stepstone.library.euler.euler_zyx_to_quat`, evaluated)."""
+    return np.array(ca.DM(euler_zyx_to_quat(ca.DM(theta)))).ravel()
 
 
 def body_rates_from_euler(theta: FloatArray, dtheta: FloatArray) -> FloatArray:
-    """ω_body = E(Θ) Θ̇ (rad/s) for ZYX Euler angles Θ and their rates."""
-    c_r, s_r = np.cos(theta[0]), np.sin(theta[0])
-    c_p, s_p = np.cos(theta[1]), np.sin(theta[1])
-    E = np.array([[1.0, 0.0, -s_p], [0.0, c_r, s_r * c_p], [0.0, -s_r, c_r * c_p]])
-    return np.asarray(E @ dtheta, dtype=np.float64)
+    """ω_body = E(Θ) Θ̇ (rad/s) for ZYX Euler angles Θ and their rates
+    (:func:`stepstone.library.euler.euler_rate_matrix`, evaluated)."""
+    E = np.array(ca.DM(euler_rate_matrix(ca.DM(theta))))
+    return np.asarray(E @ np.asarray(dtheta, dtype=np.float64), dtype=np.float64)
 
 
 def mujoco_state(q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray]:
