@@ -38,7 +38,7 @@ def build(
     """Solve every gait of the grid (resuming a cached build), write the library file."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-    from stepstone.library.build import build_library
+    from stepstone.library.build import GaitRecord, build_library
     from stepstone.library.grid import LibraryGrid
     from stepstone.library.store import write_library
     from stepstone.library.trot_layout import TrotNlpConfig
@@ -58,10 +58,7 @@ def build(
         with Progress(*columns) as bar:
             task = bar.add_task("gaits", total=g.size, last="")
 
-            def show(done: int, total: int, rec: object) -> None:
-                from stepstone.library.build import GaitRecord
-
-                assert isinstance(rec, GaitRecord)
+            def show(done: int, total: int, rec: GaitRecord) -> None:
                 tag = "ok" if rec.converged else f"FAILED {rec.solution.status}"
                 bar.update(task, completed=done, last=f"{g.name(rec.key)} {rec.source} {tag}")
 
