@@ -11,7 +11,9 @@ velocity in the *trunk* frame, so in the trunk frame the force is Rᵀλ_i
 
 Legs not in contact get zero.  The map is static and massless: it leaves out the legs'
 own weight (~1.9 kg each) and inertia, which the MPC's single rigid body lumps into the
-trunk; add a leg-gravity feed-forward on top if wanted.  Torques are clipped to the
+trunk; the trot adds the leg-gravity feed-forward on top
+(:meth:`stepstone.robot.kinematics.LegKinematics.gravity_torques`; without it each foot
+pushes λ plus its leg's weight and the trunk rides high).  Torques are clipped to the
 A1's ±``MOTOR_TORQUE_LIMIT_NM`` (:func:`clip_torques` also reports which saturated).
 """
 
