@@ -4,7 +4,9 @@
 (steppable top faces, all at z = 0 — except the extra ``slope`` kind, an inclined
 plane for orientation tests), the pit floor height, ``is_steppable`` /
 ``top_height`` queries, the gaps along x, and ``mjcf()`` geoms for ``<worldbody>``.
-``plot_terrain`` (in ``stepstone.terrain.plot``) draws it top-down. See
+``plot_terrain`` (in ``stepstone.terrain.plot``) draws it top-down;
+``course_feasibility`` (in ``stepstone.terrain.feasibility``) says whether each foot line
+can cross it keeping the edge margin, and the largest swing it needs. See
 ``stepstone.terrain.generators`` for how each kind is built.
 """
 
@@ -16,6 +18,12 @@ from stepstone.terrain.config import (
     NOMINAL_FOOT_Y_M,
     TERRAIN_KINDS,
     TerrainConfig,
+)
+from stepstone.terrain.feasibility import (
+    CourseFeasibility,
+    FootLineFeasibility,
+    course_feasibility,
+    shrunk_face_x_interval,
 )
 from stepstone.terrain.generators import make_terrain
 from stepstone.terrain.mjcf import CONAFFINITY, CONTYPE, FLOOR_GEOM_NAME
@@ -33,8 +41,12 @@ __all__ = [
     "NOMINAL_FOOT_Y_M",
     "TERRAIN_KINDS",
     "Box",
+    "CourseFeasibility",
+    "FootLineFeasibility",
     "Terrain",
     "TerrainConfig",
+    "course_feasibility",
     "make_terrain",
     "plot_terrain",
+    "shrunk_face_x_interval",
 ]
