@@ -27,8 +27,8 @@ from typing import Any  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from stepstone.library import build_dynamics, build_euler_dynamics  # noqa: E402
 from stepstone.robot import a1, mjcf  # noqa: E402
+from stepstone.trajopt import build_dynamics, build_euler_dynamics  # noqa: E402
 
 
 def _time_us(call: Callable[[], Any], repeats: int) -> tuple[float, float]:

@@ -36,12 +36,12 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stepstone.control.mpc_types import MpcConfig  # noqa: E402
-from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
 from stepstone.provenance import source_fingerprint  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
 from stepstone.sim.types import OutcomeKind  # noqa: E402
 from stepstone.sim.world import World, WorldConfig  # noqa: E402
+from stepstone.stack.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
 
 TARGET_SPEED_ERR_MPS = 0.03

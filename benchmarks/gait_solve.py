@@ -26,8 +26,8 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from stepstone.library import GaitSolution, TrotNlp, TrotNlpConfig  # noqa: E402
-from stepstone.library.gait import node_channels  # noqa: E402
+from stepstone.trajopt import GaitSolution, TrotNlp, TrotNlpConfig  # noqa: E402
+from stepstone.trajopt.gait_fit import node_channels  # noqa: E402
 
 Step = tuple[float, float]
 BASE: tuple[Step, Step] = ((0.1, 0.1), (0.1, 0.1))

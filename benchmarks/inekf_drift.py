@@ -21,12 +21,12 @@ import time
 import numpy as np
 
 from stepstone.control import so3
-from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.trot import TrotController, TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
 

@@ -27,9 +27,10 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from stepstone.library import LibraryGrid, TrotNlp, TrotNlpConfig, build_library  # noqa: E402
-from stepstone.library.store import write_library  # noqa: E402
+from stepstone.library import LibraryGrid  # noqa: E402
 from stepstone.provenance import source_fingerprint  # noqa: E402
+from stepstone.trajopt import TrotNlp, TrotNlpConfig, build_library  # noqa: E402
+from stepstone.trajopt.writer import write_library  # noqa: E402
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ replay`), then one row: the largest contact-point slide, sphere-centre drift (ho
 vertical) and touchdown foothold error over the stance feet, the base position error at T
 against the initial state shifted by Δ (and its limit), the attitude and joint errors at T,
 the base velocity errors after the next QS0, the largest joint tracking error, and
-pass/fail against :class:`stepstone.library.replay.ReplayTolerance`; then a summary (pass
+pass/fail against :class:`stepstone.trajopt.replay.ReplayTolerance`; then a summary (pass
 count, worst value of each measure, and the failures).
 
 Gaits come from a library file or are solved here with the default :class:`TrotNlp`::
@@ -30,15 +30,15 @@ from collections.abc import Iterable, Iterator, Sequence  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from stepstone.library import TrotNlp  # noqa: E402
-from stepstone.library.replay import (  # noqa: E402
+from stepstone.provenance import source_fingerprint  # noqa: E402
+from stepstone.trajopt import TrotNlp  # noqa: E402
+from stepstone.trajopt.replay import (  # noqa: E402
     ReplayConfig,
     ReplayPhase,
     ReplayResult,
     ReplayTolerance,
     replay_gait,
 )
-from stepstone.provenance import source_fingerprint  # noqa: E402
 
 Gait = tuple[str, Sequence[ReplayPhase]]
 

@@ -34,19 +34,19 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from stepstone.control.body_model import a1_single_body  # noqa: E402
 from stepstone.control.convex_mpc import ConvexMpc  # noqa: E402
 from stepstone.control.gvmpc import Gvmpc  # noqa: E402
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc  # noqa: E402
-from stepstone.control.trot import (  # noqa: E402
+from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
+from stepstone.provenance import source_fingerprint  # noqa: E402
+from stepstone.robot.single_body import a1_single_body  # noqa: E402
+from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
+from stepstone.sim.world import World, WorldConfig  # noqa: E402
+from stepstone.stack.trot import (  # noqa: E402
     TrotController,
     TrotControllerConfig,
     nominal_contact_patterns,
 )
-from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
-from stepstone.provenance import source_fingerprint  # noqa: E402
-from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
-from stepstone.sim.world import World, WorldConfig  # noqa: E402
 from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
 
 TARGET_SOLVE_US = 100.0  # the paper's 1e-4 s QP solve

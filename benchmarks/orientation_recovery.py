@@ -3,7 +3,7 @@
 The paper argues (GVMPC section) that the geometric model "robustly stabilizes the robot
 from a larger set of states" than the Euler-angle, small-roll/pitch linearisation of the
 convex baseline. This benchmark puts both stance MPCs in the same trot controller
-(:class:`stepstone.control.trot.TrotController`, trotting in place, ground-truth state)
+(:class:`stepstone.stack.trot.TrotController`, trotting in place, ground-truth state)
 and starts the trunk tilted:
 
 * **flat ground**: an initial tilt of A ∈ {10, 15, 20, 30, 35, 40, 45}° (``--angles``)
@@ -80,12 +80,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from stepstone.control.trot import MPC_KINDS, TrotController, TrotControllerConfig
 from stepstone.robot import a1
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.scoring import ScoringConfig
 from stepstone.sim.types import FloatArray, OutcomeKind, SensorReadings
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.trot import MPC_KINDS, TrotController, TrotControllerConfig
 from stepstone.terrain import Terrain, TerrainConfig, make_terrain
 
 ANGLES_DEG = (10.0, 15.0, 20.0, 30.0, 35.0, 40.0, 45.0)

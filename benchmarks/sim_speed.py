@@ -24,10 +24,10 @@ import time  # noqa: E402
 import mujoco  # noqa: E402
 
 from stepstone.control.standing import StandingController  # noqa: E402
-from stepstone.control.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
 from stepstone.sim.world import World, WorldConfig  # noqa: E402
+from stepstone.stack.trot import TrotController, TrotControllerConfig  # noqa: E402
 from stepstone.terrain import TERRAIN_KINDS, TerrainConfig, make_terrain  # noqa: E402
 
 TARGET_TROT_RTF = 5.0

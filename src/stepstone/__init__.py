@@ -1,8 +1,25 @@
 """stepstone: vision-aided dynamic quadruped locomotion on discrete terrain.
 
 A Unitree A1 in MuJoCo trots across stepping stones (Agrawal et al., ICRA 2022).
-Subpackages: ``robot`` (A1 model), ``terrain`` (seeded courses), ``sim`` (world,
-sensors, run loop), ``control`` (controllers), and the later stages of DESIGN.md.
+
+Packages in layers (:data:`LAYERS`, top to bottom); a module imports only packages of a
+lower layer (and its own package) — ``tests/architecture/test_layers.py`` enforces it::
+
+    cli                the ``stepstone`` command (``cli_library``: its ``library`` commands)
+    experiments        one trial to a folder, perception runs, campaigns
+    stack              whole controllers assembled from the parts below; the registry
+    control, planning, stance MPCs, swing/stance legs | gait schedule, references,
+      trajopt          footholds | offline trajectory optimisation and library build
+    estimation,        InEKF on the A1's sensors | depth → map → footholds |
+      perception,      the runtime gait library (file reader, query, interpolation,
+      library          mirror: numpy only)
+    sim                the MuJoCo world, its sensors, the run loop, scoring, logs
+    robot, terrain     A1 model, kinematics, single-rigid-body values | seeded courses
+    errors, geometry,  the exception hierarchy | SO(3), SE_K(3), rotations |
+      provenance, _gl  source fingerprint | OpenGL backend choice
+
+Packages of one layer do not import each other: ``control`` and ``planning`` meet only in
+``stack``.
 """
 
 from stepstone._gl import select_default_backend
@@ -13,4 +30,24 @@ from stepstone.errors import ConfigError, SensorError, SimulationError, Stepston
 
 __version__ = "0.1.0"
 
-__all__ = ["ConfigError", "SensorError", "SimulationError", "StepstoneError", "__version__"]
+#: The package layers, bottom first (see the module docstring).
+LAYERS: tuple[frozenset[str], ...] = (
+    frozenset({"errors", "geometry", "provenance", "_gl"}),
+    frozenset({"robot", "terrain"}),
+    frozenset({"sim"}),
+    frozenset({"estimation", "perception", "library"}),
+    frozenset({"control", "planning", "trajopt"}),
+    frozenset({"stack"}),
+    frozenset({"experiments"}),
+    frozenset({"cli_library"}),
+    frozenset({"cli"}),
+)
+
+__all__ = [
+    "LAYERS",
+    "ConfigError",
+    "SensorError",
+    "SimulationError",
+    "StepstoneError",
+    "__version__",
+]

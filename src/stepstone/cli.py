@@ -151,10 +151,10 @@ def view(
         raise typer.Exit(code=1)
     import mujoco.viewer
 
-    from stepstone.control.registry import controller_entry
     from stepstone.planning.nominal_reference import VelocityCommand
     from stepstone.sim.loop import RunConfig, run_trial
     from stepstone.sim.world import World, WorldConfig
+    from stepstone.stack.registry import controller_entry
     from stepstone.terrain import TerrainConfig, make_terrain
 
     try:

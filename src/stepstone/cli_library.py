@@ -38,12 +38,12 @@ def build(
     """Solve every gait of the grid (resuming a cached build), write the library file."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-    from stepstone.library.build import GaitRecord, build_library
     from stepstone.library.grid import LibraryGrid
-    from stepstone.library.store import write_library
-    from stepstone.library.trot_layout import TrotNlpConfig
-    from stepstone.library.trot_nlp import TrotNlp
     from stepstone.provenance import source_fingerprint
+    from stepstone.trajopt.build import GaitRecord, build_library
+    from stepstone.trajopt.layout import TrotNlpConfig
+    from stepstone.trajopt.nlp import TrotNlp
+    from stepstone.trajopt.writer import write_library
 
     try:
         g = LibraryGrid.parse(grid)

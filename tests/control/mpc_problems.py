@@ -7,7 +7,7 @@ import numpy as np
 
 from stepstone.control import so3
 from stepstone.control.mpc_types import MpcProblem
-from stepstone.control.rigid_body import RigidBodyState
+from stepstone.robot.single_body import RigidBodyState
 
 N, DT = 10, 0.05
 FEET = np.array([[0.18, -0.13, 0.0], [0.18, 0.13, 0.0], [-0.18, -0.13, 0.0], [-0.18, 0.13, 0.0]])

@@ -21,9 +21,9 @@ from stepstone.control.convex_mpc import (
     state_vector,
 )
 from stepstone.control.mpc_types import MpcConfig, MpcProblem
-from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState
 from stepstone.errors import ConfigError
 from stepstone.robot import a1, mjcf
+from stepstone.robot.single_body import RigidBodyParams, RigidBodyState
 
 FloatArray = npt.NDArray[np.float64]
 PARAMS = a1_rigid_body_params()

@@ -13,7 +13,6 @@ import pytest
 import scipy.sparse as sp
 
 from stepstone.control import qp_common, so3
-from stepstone.control.body_model import a1_single_body
 from stepstone.control.gvmpc import LAMBDA_REGULARIZATION, Gvmpc
 from stepstone.control.linearization import (
     error_state,
@@ -22,11 +21,11 @@ from stepstone.control.linearization import (
     reference_residual,
 )
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution
-from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState
-from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.planning.nominal_reference import VelocityCommand
+from stepstone.robot.single_body import RigidBodyParams, RigidBodyState, a1_single_body
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.trot import TrotController, TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 from tests.control.mpc_problems import DT, N, random_problem
 

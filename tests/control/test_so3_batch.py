@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from stepstone.control import so3, so3_batch
-from stepstone.control.body_model import a1_single_body
 from stepstone.control.linearization import linearize, rotation_blocks
-from stepstone.control.rigid_body import RigidBodyState
+from stepstone.robot.single_body import RigidBodyState, a1_single_body
 
 
 def _samples() -> np.ndarray:

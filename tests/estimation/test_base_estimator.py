@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from stepstone.control.standing import StandingController
-from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.errors import ConfigError, SimulationError
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import Controller, RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.trot import TrotController, TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
 

@@ -40,7 +40,6 @@ import pytest
 from scipy.stats import chi2
 
 from stepstone.control import so3
-from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.estimation import InEKFConfig
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
 from stepstone.estimation.lie import sek3_exp
@@ -49,6 +48,7 @@ from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import BaseState, SensorReadings
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.trot import TrotController, TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
 DURATION_S = 4.0

@@ -13,16 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stepstone.library import (
-    BuildReport,
-    GaitLibrary,
-    LibraryGrid,
-    TrotNlp,
-    TrotNlpConfig,
-    build_library,
-    default_library_path,
-)
+from stepstone.library import GaitLibrary, LibraryGrid, default_library_path
 from stepstone.library.step_lengths import cycle_displacement
+from stepstone.trajopt import BuildReport, TrotNlp, TrotNlpConfig, build_library
 
 #: Gaits of the shipped library that did not converge (name → IPOPT status); see README.
 KNOWN_FAILURES: dict[str, str] = {}
@@ -92,7 +85,7 @@ def test_rebuilt_sub_grid_matches_the_shipped_gaits(
 def test_shipped_gaits_replay_in_mujoco(shipped: GaitLibrary) -> None:
     """A sample of shipped gaits (the stored float32 node trajectories) replayed with their
     torques: within :class:`ReplayTolerance` (all 625: ``benchmarks/library_replay.py``)."""
-    from stepstone.library import ReplayTolerance, replay_gait
+    from stepstone.trajopt import ReplayTolerance, replay_gait
 
     sample = [((0.0, 0.0), (0.0, 0.0)), ((0.2, 0.2), (0.2, 0.2)), ((-0.2, -0.2), (-0.2, -0.2))]
     sample += [((0.1, -0.1), (0.0, 0.2)), ((0.2, 0.0), (-0.1, 0.1))]

@@ -7,18 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from stepstone.control.body_model import a1_single_body
-from stepstone.control.registry import make_controller
-from stepstone.control.rigid_body import RigidBodyState
-from stepstone.control.trot import TrotController, TrotControllerConfig
 from stepstone.errors import ConfigError
 from stepstone.library import GaitLibrary
 from stepstone.planning.gait_schedule import TrotConfig
 from stepstone.planning.library_reference import LibraryReference, equal_step_gait
 from stepstone.planning.nominal_reference import ReferenceConfig, VelocityCommand, rot_z
+from stepstone.robot.single_body import RigidBodyState, a1_single_body
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import OutcomeKind
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.registry import make_controller
+from stepstone.stack.trot import TrotController, TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
 

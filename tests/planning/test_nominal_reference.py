@@ -9,7 +9,6 @@ import pytest
 
 from stepstone.control import so3
 from stepstone.control.mpc_types import MpcProblem
-from stepstone.control.rigid_body import RigidBodyState
 from stepstone.errors import ConfigError
 from stepstone.planning.gait_schedule import TrotSchedule
 from stepstone.planning.nominal_reference import (
@@ -21,6 +20,7 @@ from stepstone.planning.nominal_reference import (
     yaw_of,
 )
 from stepstone.robot import a1
+from stepstone.robot.single_body import RigidBodyState
 
 DT = 0.05
 

@@ -2,13 +2,14 @@
 
 The single-rigid-body model (``rigid_body``, ``so3``, ``linearization``), the stance MPCs
 behind one interface (``mpc_types``: GVMPC in ``gvmpc``, the convex baseline in
-``convex_mpc``), the stance and swing leg maps (``stance``, ``swing``), and whole
-controllers (``standing``, ``trot``) registered by name in ``registry``.
+``convex_mpc``), the stance and swing leg maps (``stance``, ``swing``) and the standing
+controller (``standing``).  The controllers that assemble these parts with planning,
+estimation and perception (the trot) live one layer up, in :mod:`stepstone.stack`.
 """
 
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution, StanceMpc
-from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState
 from stepstone.control.standing import StandingConfig, StandingController
+from stepstone.robot.single_body import RigidBodyParams, RigidBodyState
 
 __all__ = [
     "MpcConfig",

@@ -49,8 +49,8 @@ import scipy.sparse as sp
 
 from stepstone.control import qp_common as qc
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution
-from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState
 from stepstone.errors import ConfigError
+from stepstone.robot.single_body import RigidBodyParams, RigidBodyState
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -72,12 +72,12 @@ DEFAULT_OSQP_SETTINGS: Mapping[str, Any] = MappingProxyType(
 
 def a1_rigid_body_params() -> RigidBodyParams:
     """The A1 as one rigid body (total mass, composite inertia about the whole-body CoM in
-    the trunk frame at the nominal stance): :func:`stepstone.control.body_model.a1_single_body`.
+    the trunk frame at the nominal stance): :func:`stepstone.robot.single_body.a1_single_body`.
 
     About (0.143, 0.389, 0.421) kg·m² on the diagonal — the legs roughly double the trunk's
     own inertia in pitch/yaw (motion_imitation uses a hand-tuned (0.14, 0.35, 0.35)).
     """
-    from stepstone.control.body_model import a1_single_body
+    from stepstone.robot.single_body import a1_single_body
 
     return a1_single_body().params
 

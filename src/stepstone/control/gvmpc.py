@@ -73,8 +73,8 @@ from stepstone.control.gvmpc_qp import (
 )
 from stepstone.control.linearization import rotation_blocks
 from stepstone.control.mpc_types import BoolArray, FloatArray, MpcConfig, MpcProblem, MpcSolution
-from stepstone.control.rigid_body import RigidBodyParams
 from stepstone.errors import ConfigError
+from stepstone.robot.single_body import RigidBodyParams
 
 IntArray = npt.NDArray[np.int64]
 LAMBDA_REGULARIZATION = 1e-4  # alpha, per N^2: a unique force split, and faster OSQP convergence

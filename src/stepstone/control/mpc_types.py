@@ -18,8 +18,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.control.rigid_body import RigidBodyState
 from stepstone.errors import ConfigError, check_range
+from stepstone.robot.single_body import RigidBodyState
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]

@@ -29,118 +29,27 @@ Lie group variational integrator of Lee, Leok & McClamroch, :func:`step_lie_grou
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from stepstone.control import so3
-from stepstone.errors import ConfigError, SimulationError
+from stepstone.errors import SimulationError
+from stepstone.robot.single_body import (
+    RigidBodyParams,
+    RigidBodyState,
+    check_dt,
+    frozen_array,
+)
 
 FloatArray = npt.NDArray[np.float64]
-
-GRAVITY_WORLD_M_S2: tuple[float, float, float] = (0.0, 0.0, -9.81)
-
-
-def _frozen(name: str, value: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArray:
-    arr = np.array(value, dtype=np.float64)  # a private copy
-    if arr.shape != shape:
-        raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-    # One sum: finite iff every entry is (the elementwise test clears an overflow).
-    if not (math.isfinite(float(arr.sum())) or np.isfinite(arr).all()):
-        raise ConfigError(f"{name} must be finite, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
-
-
-def check_dt(dt_s: float) -> float:
-    """Return the time step as a float if it is finite and > 0, else raise ConfigError."""
-    dt = float(dt_s)
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ConfigError(f"dt_s={dt_s!r} is out of range: allowed (0, inf) seconds")
-    return dt
-
-
-@dataclass(frozen=True, eq=False)
-class RigidBodyParams:
-    """Mass properties of the single rigid body.
-
-    mass_kg: total mass, > 0. inertia_body: (3, 3) symmetric positive definite inertia
-    about the CoM in the body frame [kg·m²]. gravity_world: gravity *vector* in the world
-    frame [m/s²], default (0, 0, −9.81) (z up).
-    """
-
-    mass_kg: float
-    inertia_body: FloatArray
-    gravity_world: FloatArray = field(
-        default_factory=lambda: np.array(GRAVITY_WORLD_M_S2, dtype=np.float64)
-    )
-    inertia_inv_body: FloatArray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        m = float(self.mass_kg)
-        if not (math.isfinite(m) and m > 0.0):
-            raise ConfigError(f"mass_kg={self.mass_kg!r} is out of range: allowed (0, inf) kg")
-        inertia = _frozen("inertia_body", self.inertia_body, (3, 3))
-        scale = float(np.max(np.abs(inertia)))
-        if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-9 * max(scale, 1e-300)):
-            raise ConfigError(f"inertia_body must be symmetric, got {inertia.tolist()}")
-        eig = np.linalg.eigvalsh(inertia)
-        if not eig[0] > 0.0:
-            raise ConfigError(
-                f"inertia_body must be positive definite (eigenvalues > 0 kg·m²), "
-                f"got eigenvalues {eig.tolist()}"
-            )
-        inv = np.linalg.inv(inertia)
-        inv.setflags(write=False)
-        object.__setattr__(self, "mass_kg", m)
-        object.__setattr__(self, "inertia_body", inertia)
-        object.__setattr__(
-            self, "gravity_world", _frozen("gravity_world", self.gravity_world, (3,))
-        )
-        object.__setattr__(self, "inertia_inv_body", inv)
-
-
-@dataclass(frozen=True, eq=False)
-class RigidBodyState:
-    """ξ = (p_world [m], v_world [m/s], R_world_body, omega_body [rad/s]).
-
-    Shapes (3,), (3,), (3, 3), (3,); all entries finite (arrays are copied, read-only).
-    R_world_body is not required to be orthonormal, so that the explicit-Euler baseline
-    (which leaves SO(3)) can be represented; the geometric steps keep it on SO(3).
-    """
-
-    p_world: FloatArray
-    v_world: FloatArray
-    R_world_body: FloatArray
-    omega_body: FloatArray
-
-    def __post_init__(self) -> None:
-        fields = (
-            ("p_world", self.p_world, (3,)),
-            ("v_world", self.v_world, (3,)),
-            ("R_world_body", self.R_world_body, (3, 3)),
-            ("omega_body", self.omega_body, (3,)),
-        )
-        arrays = [np.array(value, dtype=np.float64) for _, value, _ in fields]  # copies
-        total = 0.0
-        for (name, _, shape), arr in zip(fields, arrays, strict=True):
-            if arr.shape != shape:
-                raise ConfigError(f"{name} must have shape {shape}, got {arr.shape}")
-            total += float(arr.sum())
-        # One finiteness test for the four (a sum is finite iff every entry is, short of
-        # an overflow, which the exact per-array check then clears).
-        for (name, value, shape), arr in zip(fields, arrays, strict=True):
-            if not math.isfinite(total):
-                arr = _frozen(name, value, shape)  # raises on the non-finite one
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
 
 
 def _inputs(
     f_world: npt.ArrayLike, tau_body: npt.ArrayLike, dt_s: float
 ) -> tuple[FloatArray, FloatArray, float]:
-    return _frozen("f_world", f_world, (3,)), _frozen("tau_body", tau_body, (3,)), check_dt(dt_s)
+    f = frozen_array("f_world", f_world, (3,))
+    return f, frozen_array("tau_body", tau_body, (3,)), check_dt(dt_s)
 
 
 def _translate(

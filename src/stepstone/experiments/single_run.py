@@ -7,7 +7,6 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from stepstone.control.registry import controller_entry
 from stepstone.errors import ConfigError
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
@@ -15,6 +14,7 @@ from stepstone.sim.plots import plot_run
 from stepstone.sim.types import Outcome
 from stepstone.sim.video import VideoRecorder
 from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.registry import controller_entry
 from stepstone.terrain import TerrainConfig, make_terrain, plot_terrain
 
 

@@ -1,6 +1,6 @@
 """Gait parameters γ(l0, l1): the MPC's reference trajectories of one two-step-periodic gait.
 
-Extracted from a solved NLP (:mod:`stepstone.library.trot_nlp`) and stored compactly: for
+Extracted from a solved NLP (:mod:`stepstone.trajopt.nlp`) and stored compactly: for
 each of the 8 phases (QS0 DS0 … DS3, durations ``durations_s``) one Bézier curve of degree
 ``degree`` (default 5) per channel, over the phase's normalised time s ∈ [0, 1].  Channels
 (12): base position p_world (m; the trunk-frame origin, z = body height above the flat
@@ -32,11 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
-from stepstone.library.hybrid import PHASES
-from stepstone.library.symmetry import MIRROR_LEG, S_MIRROR
-from stepstone.library.trot_guess import foothold_offsets
-from stepstone.library.trot_layout import PhaseTrajectory
-from stepstone.robot import a1
+from stepstone.library.mirror import MIRROR_LEG, S_MIRROR
 
 FloatArray = NDArray[np.float64]
 N_CHANNELS = 12
@@ -76,35 +72,6 @@ def elevate(coeffs: FloatArray, degree: int) -> FloatArray:
         i = np.arange(1, d + 1)[:, None] / (d + 1)
         c = np.vstack([c[:1], i * c[:-1] + (1 - i) * c[1:], c[-1:]])
     return c
-
-
-def fit_bezier(values: FloatArray, start: FloatArray, end: FloatArray, degree: int) -> FloatArray:
-    """Least-squares Bézier (degree + 1, m) through equispaced samples ``values`` (N, m),
-    with the end coefficients pinned to ``start`` and ``end``."""
-    y = np.asarray(values, dtype=np.float64)
-    d = min(degree, y.shape[0] - 1)
-    B = bernstein(d, np.linspace(0.0, 1.0, y.shape[0]))
-    c = np.zeros((d + 1, y.shape[1]))
-    c[0], c[-1] = start, end
-    if d > 1:
-        rhs = y - B[:, :1] * c[0] - B[:, -1:] * c[-1]
-        c[1:-1] = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)[0]
-    return elevate(c, degree)
-
-
-def node_channels(ph: PhaseTrajectory) -> FloatArray:
-    """(N, 12) channel values (p, v, Θ, ω_body) at a phase's nodes."""
-    th, dth = ph.q[:, 3:6], ph.dq[:, 3:6]
-    cr, sr, cp, sp = np.cos(th[:, 0]), np.sin(th[:, 0]), np.cos(th[:, 1]), np.sin(th[:, 1])
-    omega = np.stack(
-        [
-            dth[:, 0] - sp * dth[:, 2],
-            cr * dth[:, 1] + sr * cp * dth[:, 2],
-            -sr * dth[:, 1] + cr * cp * dth[:, 2],
-        ],
-        axis=1,
-    )
-    return np.hstack([ph.q[:, 0:3], ph.dq[:, 0:3], th, omega])
 
 
 def euler_to_matrix(theta: FloatArray) -> FloatArray:
@@ -184,42 +151,6 @@ class GaitParameters:
         return GaitReference(
             c[0:3], c[3:6], theta, euler_to_matrix(theta), c[9:12], float(c[2]), index, float(s)
         )
-
-
-def gait_from_trajectory(
-    phases: tuple[PhaseTrajectory, ...],
-    f0x: FloatArray,
-    steps: FloatArray,
-    objective: float,
-    foot_y_m: float,
-    degree: int = 5,
-) -> GaitParameters:
-    """Fit :class:`GaitParameters` to a solution's phases (see :meth:`TrotNlp.trajectory`)."""
-    if degree < 1 or len(phases) != len(PHASES):
-        raise ConfigError(f"degree={degree} must be ≥ 1 and the trajectory have 8 phases")
-    vals = [node_channels(ph) for ph in phases]
-    coeffs = np.empty((8, degree + 1, N_CHANNELS))
-    for i in range(8):
-        nxt = vals[(i + 1) % 8][0]  # the next phase's first node (QS0 for DS3: periodic)
-        start = vals[i][0]
-        end = vals[i][-1].copy()
-        end[3:6], end[9:12] = nxt[3:6], nxt[9:12]  # post-impact velocities at touchdown
-        coeffs[i] = fit_bezier(vals[i], start, end, degree)
-    base0 = phases[0].q[0, 0:3]
-    cum = foothold_offsets(steps)
-    feet = np.zeros((5, 4, 3))
-    for k in range(5):
-        feet[k, :, 0] = f0x + cum[:, k] - base0[0]
-        feet[k, :, 1] = a1.LEG_SIDE_SIGN * foot_y_m - base0[1]
-    stance = tuple(PHASES[2 * j + 1].contacts for j in range(4))
-    return GaitParameters(
-        steps=np.asarray(steps, dtype=np.float64).copy(),
-        durations_s=np.array([ph.duration_s for ph in phases]),
-        coeffs=coeffs,
-        footholds_m=feet,
-        ds_stance=tuple((int(c[0]), int(c[1])) for c in stance),
-        objective=float(objective),
-    )
 
 
 def mirror_gait(gait: GaitParameters) -> GaitParameters:

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepstone.errors import ConfigError, StepstoneError
 from stepstone.library.gait import GaitParameters, mirror_gait
 from stepstone.library.grid import Key, LibraryGrid
-from stepstone.library.hybrid import PHASES
+from stepstone.library.phases import PHASES
 from stepstone.library.step_lengths import as_step
 from stepstone.library.store import read_library
 

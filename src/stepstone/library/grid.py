@@ -6,12 +6,12 @@ of values L (the paper's L = {−0.2, −0.1, 0, 0.1, 0.2} m), so the grid is L�
 gaits).  A grid point is a :data:`Key`: four indices into L, ordered (l0 left, l0 right,
 l1 left, l1 right).
 
-The build is a continuation (:mod:`stepstone.library.build`): one gait is solved from the
+The build is a continuation (:mod:`stepstone.trajopt.build`): one gait is solved from the
 kinematic guess (the *seed*, the point nearest zero steps), every other gait is warm-started
 from its *parent*, the neighbour one index step closer to the seed in the entry farthest
 from it (ties: the first such entry), so the plan is a fixed tree and a build is
 reproducible whatever the number of workers.  The half-cycle shift
-(:func:`stepstone.library.trot_mirror.shift_solution`) maps γ(l0, l1) onto γ(Δ − l0, Δ − l1),
+(:func:`stepstone.trajopt.solution_symmetry.shift_solution`) maps γ(l0, l1) onto γ(Δ − l0, Δ − l1),
 which is again a grid point when L is evenly spaced: of each such pair only the one nearer
 the seed is solved and the other is derived from it.
 """

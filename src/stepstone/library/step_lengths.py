@@ -1,6 +1,6 @@
 """Step lengths of two-step-periodic trotting gaits: the convention, completion and mirror.
 
-Convention (used by :mod:`stepstone.library.trot_nlp` and :mod:`stepstone.library.gait`):
+Convention (used by :mod:`stepstone.trajopt.nlp` and :mod:`stepstone.library.gait`):
 
 * A *trotting step* is one DS phase: one diagonal pair swings, the other stands.  The gait
   QS0 DS0 QS1 DS1 QS2 DS2 QS3 DS3 has four steps, step j being DS_j.  In steps 0 and 2 the
@@ -100,6 +100,17 @@ def mirror_step_lengths(l0: ArrayLike, l1: ArrayLike) -> tuple[FloatArray, Float
 def mirror_steps_shifted(steps: ArrayLike) -> FloatArray:
     """Steps of the mirrored gait re-started one step later (so DS0 again has FR + RL in
     stance): s'_j = swap(s_{j+1 mod 4}).  Used to compare a mirrored solution with the
-    same NLP (:func:`stepstone.library.trot_mirror.mirror_solution`)."""
+    same NLP (:func:`stepstone.trajopt.solution_symmetry.mirror_solution`)."""
     s = check_steps(steps)
     return np.stack([s[(j + 1) % 4, ::-1] for j in range(4)])
+
+
+def foothold_offsets(steps: FloatArray) -> FloatArray:
+    """cum[f, k]: x displacement of foot f after the first k steps (k = 0..4), m."""
+    cum = np.zeros((4, 5))
+    for j in range(4):
+        cum[:, j + 1] = cum[:, j]
+        left, right = SWING_LEGS[j % 2]
+        cum[left, j + 1] += steps[j, 0]
+        cum[right, j + 1] += steps[j, 1]
+    return cum

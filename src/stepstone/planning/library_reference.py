@@ -34,8 +34,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.control.body_model import a1_single_body
-from stepstone.control.rigid_body import RigidBodyState
 from stepstone.errors import ConfigError
 from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
 from stepstone.planning.nominal_reference import (
@@ -44,6 +42,7 @@ from stepstone.planning.nominal_reference import (
     VelocityCommand,
     rot_z,
 )
+from stepstone.robot.single_body import RigidBodyState, a1_single_body
 
 if TYPE_CHECKING:  # the library (CasADi) loads only when a library reference is made
     from stepstone.library.gait import GaitParameters

@@ -32,10 +32,10 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from stepstone.control.rigid_body import RigidBodyState
 from stepstone.errors import ConfigError, check_range
 from stepstone.planning.gait_schedule import TIME_EPS_S, TrotSchedule
 from stepstone.robot import a1
+from stepstone.robot.single_body import RigidBodyState
 
 FloatArray = NDArray[np.float64]
 
