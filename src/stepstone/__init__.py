@@ -16,7 +16,8 @@ lower layer (and its own package) — ``tests/architecture/test_layers.py`` enfo
     sim                the MuJoCo world, its sensors, the run loop, scoring, logs
     robot, terrain     A1 model, kinematics, single-rigid-body values | seeded courses
     errors, geometry,  the exception hierarchy | SO(3), SE_K(3), rotations |
-      provenance, _gl  source fingerprint | OpenGL backend choice
+      overrides,       dataclass field overrides (``--set a.b=1``) | source
+      provenance, _gl  fingerprint | OpenGL backend choice
 
 Packages of one layer do not import each other: ``control`` and ``planning`` meet only in
 ``stack``.
@@ -32,7 +33,7 @@ __version__ = "0.1.0"
 
 #: The package layers, bottom first (see the module docstring).
 LAYERS: tuple[frozenset[str], ...] = (
-    frozenset({"errors", "geometry", "provenance", "_gl"}),
+    frozenset({"errors", "geometry", "overrides", "provenance", "_gl"}),
     frozenset({"robot", "terrain"}),
     frozenset({"sim"}),
     frozenset({"estimation", "perception", "library"}),
