@@ -23,6 +23,10 @@ class SimulationError(StepstoneError):
     """The simulation diverged or was used out of order."""
 
 
+class LibraryFileError(StepstoneError):
+    """A gait-library file is missing, corrupted, of another format version or model."""
+
+
 def check_range(name: str, value: float, low: float, high: float) -> float:
     """Return ``value`` if ``low <= value <= high`` (and finite), else raise ConfigError.
 
