@@ -15,20 +15,23 @@ encoders, and:
   the paper.  A swing foot whose contact sensor fires after ``early_touchdown_phase``
   has landed early: it becomes a stance foot at once (driving a landed foot along its
   swing path pushes the trunk sideways through friction).
+
+Its configuration, the MPC factory and the contact patterns are in
+:mod:`stepstone.stack.trot_config`; the swing legs' bookkeeping in
+:mod:`stepstone.stack.swing_legs`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
-from stepstone.control.mpc_types import MpcConfig, MpcProblem, StanceMpc
+from stepstone.control.mpc_types import MpcProblem
 from stepstone.control.stance import clip_torques
-from stepstone.control.swing import SwingConfig, SwingTrajectory, bezier_weights
-from stepstone.errors import ConfigError, check_choice, check_range
-from stepstone.planning.gait_schedule import PHASE_CONTACTS, GaitPhase, TrotConfig, TrotSchedule
+from stepstone.errors import ConfigError
+from stepstone.planning.gait_schedule import PHASE_CONTACTS, GaitPhase, TrotSchedule
 from stepstone.planning.library_reference import LibraryReference
 from stepstone.planning.nominal_reference import (
     NominalReference,
@@ -41,84 +44,24 @@ from stepstone.planning.nominal_reference import (
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.robot.single_body import RigidBodyState, a1_single_body
-from stepstone.sim.types import BaseState, BoolArray, FloatArray, SensorReadings
+from stepstone.sim.types import FloatArray, SensorReadings
+from stepstone.stack.swing_legs import SwingLegs
+from stepstone.stack.trot_config import (
+    MPC_KINDS,
+    REFERENCES,
+    TrotControllerConfig,
+    make_mpc,
+    nominal_contact_patterns,
+)
 
-MPC_KINDS = ("gvmpc", "convex")
-REFERENCES = ("nominal", "library")
-
-
-def make_mpc(kind: str, config: MpcConfig) -> StanceMpc:
-    """A stance MPC by name, with the A1's single-rigid-body model."""
-    check_choice("mpc", kind, MPC_KINDS)
-    params = a1_single_body().params
-    if kind == "gvmpc":
-        from stepstone.control.gvmpc import Gvmpc
-
-        return Gvmpc(config, params)
-    from stepstone.control.convex_mpc import ConvexMpc
-
-    return ConvexMpc(config, params)
-
-
-def nominal_contact_patterns(
-    config: TrotControllerConfig, trot: TrotConfig | None = None
-) -> list[BoolArray]:
-    """The distinct (N, 4) contact schedules the trot hands its MPC over one gait period,
-    sampled at the MPC rate (early touchdowns add a few more at run time); ``trot``
-    overrides ``config.trot`` (the library reference's own timing)."""
-    schedule = TrotSchedule(trot or config.trot)
-    mc = config.mpc_config
-    n = max(1, round(schedule.period_s / config.mpc_period_s))
-    seen: dict[bytes, BoolArray] = {}
-    for i in range(n):
-        c = schedule.horizon_contacts(i * config.mpc_period_s, mc.horizon, mc.dt_s)
-        seen.setdefault(c.tobytes(), c)
-    return list(seen.values())
-
-
-@dataclass(frozen=True)
-class TrotControllerConfig:
-    """Everything the trot controller needs; defaults trot in place at the nominal height."""
-
-    mpc: str = "gvmpc"
-    mpc_config: MpcConfig = field(default_factory=MpcConfig)
-    trot: TrotConfig = field(default_factory=TrotConfig)
-    swing: SwingConfig = field(default_factory=SwingConfig)
-    command: VelocityCommand = field(default_factory=VelocityCommand)
-    mpc_period_s: float = 0.02  # 50 Hz: tracks as well as 100 Hz (measured) at half the cost
-    raibert_gain_s: float = 0.03
-    # Integral action on the planar velocity error (1/s): the reference velocity is the
-    # command plus this gain times the integrated error, which removes the steady lag
-    # that unmodelled leg dynamics and joint damping leave.
-    velocity_integral_gain: float = 1.0
-    max_velocity_correction_mps: float = 0.3
-    early_touchdown_phase: float = 0.6  # a contact after this swing phase is a touchdown
-    freeze_target_phase: float = 0.7  # the swing target stops moving after this phase
-    # "nominal": constant-velocity reference (planning.nominal_reference); "library": the
-    # gait library's equal-step trot at the commanded speed, whose phase durations are used
-    # instead of ``trot`` (which must then stay at its default; planning.library_reference);
-    # ``library_path`` None: the shipped library.
-    reference: str = "nominal"
-    library_path: str | None = None
-    # Add each leg's gravity torques (trunk held; robot.kinematics.gravity_torques) to its
-    # stance or swing torque: without them a stance foot pushes more than λ by its own
-    # leg's weight and the trunk rides high (measured +1.4 cm over the reference at rest,
-    # +0.4 cm with them).
-    leg_gravity_compensation: bool = True
-
-    def __post_init__(self) -> None:
-        check_choice("mpc", self.mpc, MPC_KINDS)
-        check_choice("reference", self.reference, REFERENCES)
-        if self.reference == "library" and self.trot != TrotConfig():
-            raise ConfigError(
-                "reference='library' takes the trot's phase durations from the library "
-                f"gait; leave trot at its default (got {self.trot!r})"
-            )
-        check_range("mpc_period_s", self.mpc_period_s, 1e-3, 0.1)
-        check_range("velocity_integral_gain", self.velocity_integral_gain, 0.0, 20.0)
-        check_range("max_velocity_correction_mps", self.max_velocity_correction_mps, 0.0, 1.0)
-        check_range("early_touchdown_phase", self.early_touchdown_phase, 0.0, 1.0)
-        check_range("freeze_target_phase", self.freeze_target_phase, 0.0, 1.0)
+__all__ = [
+    "MPC_KINDS",
+    "REFERENCES",
+    "TrotController",
+    "TrotControllerConfig",
+    "make_mpc",
+    "nominal_contact_patterns",
+]
 
 
 class TrotController:
@@ -151,16 +94,8 @@ class TrotController:
         self._kin = LegKinematics()
         self._com_body = a1_single_body().com_offset_body_m
         self._forces = np.zeros((4, 3))
-        # Swing trajectories, one per leg while it swings (SwingTrajectory builds them);
-        # their control points are kept stacked so all swing legs evaluate in one product.
-        self._swing_active = np.zeros(4, dtype=bool)
-        self._swing_start = np.zeros((4, 3))
-        self._swing_end = np.zeros((4, 3))
-        # Per leg: the 6 position and 5 velocity control points (bezier_weights' order).
-        self._swing_points = np.zeros((4, 11, 3))
+        self._swing = SwingLegs(cfg.swing, cfg.freeze_target_phase, self.schedule.swing_duration_s)
         self._footholds = np.zeros((4, 3))
-        self._kp = np.array(cfg.swing.kp, dtype=np.float64)
-        self._kd = np.array(cfg.swing.kd, dtype=np.float64)
         self._t0 = 0.0
         self._next_mpc_s = 0.0
         self._desired_yaw = 0.0
@@ -192,7 +127,7 @@ class TrotController:
         self._last_t = readings.t_s
         self._desired_yaw = yaw_of(state.R_world_body)
         self._velocity_correction = np.zeros(2)
-        self._swing_active[:] = False
+        self._swing.reset()
         self._forces = np.zeros((4, 3))
 
     def _advance_desired_pose(self, t_s: float, state: RigidBodyState) -> RigidBodyState:
@@ -261,11 +196,11 @@ class TrotController:
         np.negative(f_body, out=f_body)
         swing = ~contact
         if swing.any():
-            f_swing = self._swing_forces(
-                swing, phase.fraction, J, p_feet_body, p_feet_world, dq, base
+            f_swing = self._swing.forces(
+                swing, phase.fraction, self._footholds, J, p_feet_body, p_feet_world, dq, base
             )
             f_body[swing] = f_swing[swing]
-        self._swing_active = swing  # a leg in contact has ended its swing
+        self._swing.active = swing  # a leg in contact has ended its swing
         torques = np.matmul(f_body[:, None, :], J).reshape(a1.N_JOINTS)  # rows: (Jᵀ f)ᵀ
         if cfg.leg_gravity_compensation:
             torques += self._kin.gravity_torques(q, R)
@@ -309,49 +244,3 @@ class TrotController:
         if phase.fraction >= self.config.early_touchdown_phase:
             contact |= sensed
         return contact
-
-    def _swing_forces(
-        self,
-        swing: np.ndarray,
-        phase: float,
-        J: FloatArray,
-        p_feet_body: FloatArray,
-        p_feet_world: FloatArray,
-        dq: FloatArray,
-        base: BaseState,
-    ) -> FloatArray:
-        """(4, 3) task-space PD foot forces (trunk frame) toward each swing leg's Bézier
-        target (rows of legs in stance are meaningless): swing.swing_torques' force.
-
-        A leg starts its trajectory at its position at lift-off and is re-targeted to the
-        moving foothold until ``freeze_target_phase``; all swing legs share the phase, so
-        one product evaluates every leg's target.
-        """
-        cfg = self.config
-        redo = swing & ~self._swing_active  # lift-off
-        if phase < cfg.freeze_target_phase:
-            d = self._swing_end - self._footholds
-            redo |= swing & ((d * d).sum(axis=1) > 1e-6)  # foothold moved by > 1 mm
-        if redo.any():
-            for leg in np.flatnonzero(redo):
-                start = self._swing_start[leg] if self._swing_active[leg] else p_feet_world[leg]
-                traj = SwingTrajectory(
-                    start,
-                    self._footholds[leg],
-                    cfg.swing.apex_height_m,
-                    self.schedule.swing_duration_s,
-                )
-                self._swing_start[leg], self._swing_end[leg] = traj.p_start, traj.p_end
-                self._swing_points[leg, :6] = traj.control_points
-                self._swing_points[leg, 6:] = traj.velocity_control_points
-        # World targets (position, velocity) of every leg, relative to the trunk origin,
-        # then in the trunk frame: p_b = Rᵀ p_rel, v_b = Rᵀ v_rel − ω × p_b.
-        pv = bezier_weights(phase, self.schedule.swing_duration_s) @ self._swing_points
-        pv -= np.array([base.p_world, base.v_world])
-        pv_b = pv @ base.R_world_body  # (4, 2, 3)
-        w0, w1, w2 = base.omega_body.tolist()
-        w_hat_t = np.array([[0.0, w2, -w1], [-w2, 0.0, w0], [w1, -w0, 0.0]])  # p ↦ ω × p
-        p_des_b = pv_b[:, 0]
-        v_des_b = pv_b[:, 1] - p_des_b @ w_hat_t
-        v_foot_body = np.matmul(J, dq.reshape(4, 3, 1)).reshape(4, 3)
-        return -self._kp * (p_feet_body - p_des_b) - self._kd * (v_foot_body - v_des_b)
