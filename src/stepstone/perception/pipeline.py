@@ -1,6 +1,6 @@
 """Depth images to footholds: the perception stage as one object.
 
-:class:`PerceptionPipeline` takes a :class:`~stepstone.sim.depth_camera.DepthImage` and a
+:class:`PerceptionPipeline` takes a :class:`~stepstone.sim.depth_image.DepthImage` and a
 :class:`BasePose` (the InEKF estimate, or ground truth for the pose oracle), fuses the
 image into the :class:`ElevationMap`, and segments the map into a :class:`FootholdMap`.
 
@@ -21,7 +21,7 @@ from stepstone.perception.footholds import FootholdMap
 from stepstone.perception.fusion import FusionStats
 from stepstone.perception.points import BasePose, CameraExtrinsics, camera_points_to_world
 from stepstone.perception.segmentation import SegmentationConfig, segment_steppable
-from stepstone.sim.depth_camera import DepthImage, camera_frame_points
+from stepstone.sim.depth_image import DepthImage, camera_frame_points
 from stepstone.sim.depth_noise import DepthNoiseModel
 from stepstone.sim.types import FloatArray
 
