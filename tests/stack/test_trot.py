@@ -116,8 +116,8 @@ def test_step_torques_equal_the_public_stance_and_swing_maps() -> None:
 
     def step(t_s: float, readings: SensorReadings) -> np.ndarray:
         out = inner(t_s, readings)
-        swing = ctrl._swing_active.copy()
-        start, end = ctrl._swing_start.copy(), ctrl._swing_end.copy()
+        swing = ctrl._swing.active.copy()
+        start, end = ctrl._swing.p_start.copy(), ctrl._swing.p_end.copy()
         captured.append((t_s, readings, out.copy(), ctrl._forces.copy(), swing, start, end))
         return out
 

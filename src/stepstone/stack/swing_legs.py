@@ -17,7 +17,8 @@ class SwingLegs:
     """Swing-leg bookkeeping of :class:`stepstone.stack.trot.TrotController`.
 
     ``active``: the legs that were swinging at the last step (the controller sets it each
-    step; a leg in contact has ended its swing).
+    step; a leg in contact has ended its swing); ``p_start``, ``p_end``: (4, 3) world start
+    and end of each leg's current (or last) swing trajectory.
     """
 
     def __init__(
@@ -27,8 +28,8 @@ class SwingLegs:
         self.freeze_target_phase = freeze_target_phase
         self.swing_duration_s = swing_duration_s
         self.active: BoolArray = np.zeros(4, dtype=bool)
-        self._start = np.zeros((4, 3))
-        self._end = np.zeros((4, 3))
+        self.p_start = np.zeros((4, 3))
+        self.p_end = np.zeros((4, 3))
         # Per leg: the 6 position and 5 velocity control points (bezier_weights' order).
         self._points = np.zeros((4, 11, 3))
         self._kp = np.array(config.kp, dtype=np.float64)
@@ -53,15 +54,15 @@ class SwingLegs:
         swing.swing_torques' force."""
         redo = swing & ~self.active  # lift-off
         if phase < self.freeze_target_phase:
-            d = self._end - footholds
+            d = self.p_end - footholds
             redo |= swing & ((d * d).sum(axis=1) > 1e-6)  # foothold moved by > 1 mm
         if redo.any():
             for leg in np.flatnonzero(redo):
-                start = self._start[leg] if self.active[leg] else p_feet_world[leg]
+                start = self.p_start[leg] if self.active[leg] else p_feet_world[leg]
                 traj = SwingTrajectory(
                     start, footholds[leg], self.config.apex_height_m, self.swing_duration_s
                 )
-                self._start[leg], self._end[leg] = traj.p_start, traj.p_end
+                self.p_start[leg], self.p_end[leg] = traj.p_start, traj.p_end
                 self._points[leg, :6] = traj.control_points
                 self._points[leg, 6:] = traj.velocity_control_points
         # World targets (position, velocity) of every leg, relative to the trunk origin,
