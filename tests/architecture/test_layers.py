@@ -16,6 +16,9 @@ from stepstone import LAYERS
 
 SRC = Path(stepstone.__file__).parent
 LAYER = {name: i for i, layer in enumerate(LAYERS) for name in layer}
+# The exception hierarchy: every module may raise it, its bottom-layer peers (geometry,
+# overrides, …) included; ``errors`` itself imports nothing of stepstone.
+EVERYWHERE = ("errors",)
 
 
 def module_name(path: Path) -> tuple[str, bool]:
@@ -60,7 +63,7 @@ def upward_imports(path: Path) -> list[str]:
     bad = []
     for line, target in imported_modules(path.read_text(), module, is_package):
         theirs = package_of(target)
-        if theirs not in ("", mine) and LAYER[theirs] >= LAYER[mine]:
+        if theirs not in ("", mine, *EVERYWHERE) and LAYER[theirs] >= LAYER[mine]:
             bad.append(f"line {line}: {target} (layer {LAYER[theirs]} ≥ {mine}'s {LAYER[mine]})")
     return bad
 
