@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from stepstone.errors import StepstoneError
+from stepstone.errors import ConfigError, StepstoneError
 
 app = typer.Typer(
     help="stepstone: a Unitree A1 trotting over stepping stones in MuJoCo.",
@@ -39,34 +39,105 @@ def _fail(exc: StepstoneError) -> None:
     raise typer.Exit(code=2)
 
 
+Controller = Annotated[
+    str | None,
+    typer.Option(
+        help="controller name: stand | gvmpc | convex | gvmpc-library | convex-library "
+        "(see --list-controllers; default stand, or the --config file's)"
+    ),
+]
+SetField = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        help="override a field of the controller's configuration, KEY=VALUE by dotted "
+        "path (repeatable): --set mpc_config.horizon=12 --set swing.kp=1200,1200,1500",
+    ),
+]
+ConfigFile = Annotated[
+    Path | None,
+    typer.Option(
+        "--config",
+        help="JSON or TOML file of controller fields (as --show-config prints them), or a "
+        "run's config.json; --vx, --yaw-rate and --set apply on top",
+    ),
+]
+
+
+def _configure(
+    controller: str | None,
+    config_file: Path | None,
+    assignments: list[str] | None,
+    vx: float | None = None,
+    yaw_rate: float | None = None,
+) -> tuple[str, object]:
+    """(name, configuration): the registry defaults, the ``--config`` file, the velocity
+    shorthands (``--vx`` = ``--set command.vx_mps=``, ``--yaw-rate``), then ``--set``."""
+    from stepstone.experiments.single_run import configure_controller
+    from stepstone.overrides import apply_overrides, parse_assignments
+
+    name, config = configure_controller(controller, config_file)
+    shorthand = {"command.vx_mps": vx, "command.yaw_rate_radps": yaw_rate}
+    overrides: dict[str, object] = {k: v for k, v in shorthand.items() if v is not None}
+    if overrides and not hasattr(config, "command"):
+        raise ConfigError(f"--vx and --yaw-rate set a trot's velocity command: {name!r} has none")
+    overrides.update(parse_assignments(assignments or []))
+    return name, apply_overrides(config, overrides)
+
+
 @app.command()
 def run(
     terrain: Kind = "random",
     seed: Seed = 0,
-    controller: Annotated[
-        str, typer.Option(help="stand | gvmpc | convex | gvmpc-library | convex-library")
-    ] = "stand",
+    controller: Controller = None,
     duration: Annotated[float, typer.Option(help="time limit, simulated seconds")] = 5.0,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/latest"),
     video: Annotated[bool, typer.Option(help="render a video if OpenGL is available")] = True,
     gap_min: Annotated[float, typer.Option(help="smallest gap, m")] = 0.07,
     gap_max: Annotated[float, typer.Option(help="largest gap, m")] = 0.18,
     oracle: Annotated[bool, typer.Option(help="give the controller ground-truth state")] = False,
-    vx: Annotated[float, typer.Option(help="trot: forward speed command, m/s")] = 0.25,
-    yaw_rate: Annotated[float, typer.Option(help="trot: yaw-rate command, rad/s")] = 0.0,
+    vx: Annotated[
+        float | None,
+        typer.Option(help="trot: forward speed command, m/s (= --set command.vx_mps=; 0.25)"),
+    ] = None,
+    yaw_rate: Annotated[
+        float | None,
+        typer.Option(help="trot: yaw-rate command, rad/s (= --set command.yaw_rate_radps=; 0)"),
+    ] = None,
+    set_: SetField = None,
+    config: ConfigFile = None,
+    list_controllers: Annotated[
+        bool, typer.Option("--list-controllers", help="list the controllers and exit")
+    ] = False,
+    show_config: Annotated[
+        bool,
+        typer.Option(
+            "--show-config", help="print the controller's configuration (overrides applied), exit"
+        ),
+    ] = False,
 ) -> None:
     """Run one trial and write config.json, log.npz, summary.json, plots and a video."""
     from stepstone.experiments.single_run import RunSpec, run_to_folder
-    from stepstone.planning.nominal_reference import VelocityCommand
     from stepstone.sim.loop import RunConfig
     from stepstone.sim.world import WorldConfig
     from stepstone.terrain import TerrainConfig
 
+    if list_controllers:
+        from stepstone.stack.registry import controllers_table
+
+        typer.echo(controllers_table())
+        return
     try:
+        name, controller_config = _configure(controller, config, set_, vx, yaw_rate)
+        if show_config:
+            from stepstone.stack.registry import config_text
+
+            typer.echo(config_text(name, controller_config), nl=False)
+            return
         spec = RunSpec(
             terrain=TerrainConfig(kind=terrain, seed=seed, gap_min_m=gap_min, gap_max_m=gap_max),
-            controller=controller,
-            command=VelocityCommand(vx_mps=vx, yaw_rate_radps=yaw_rate),
+            controller=name,
+            controller_config=controller_config,
             world=WorldConfig(oracle=oracle),
             run=RunConfig(duration_s=duration),
             video=video,
@@ -140,8 +211,10 @@ def perceive(
 def view(
     terrain: Kind = "random",
     seed: Seed = 0,
-    controller: Annotated[str, typer.Option(help="controller name")] = "stand",
+    controller: Controller = None,
     duration: Annotated[float, typer.Option(help="simulated seconds")] = 30.0,
+    set_: SetField = None,
+    config: ConfigFile = None,
 ) -> None:
     """Watch a trial in MuJoCo's interactive viewer (needs a display)."""
     if sys.platform.startswith("linux") and not (
@@ -151,19 +224,19 @@ def view(
         raise typer.Exit(code=1)
     import mujoco.viewer
 
-    from stepstone.planning.nominal_reference import VelocityCommand
     from stepstone.sim.loop import RunConfig, run_trial
     from stepstone.sim.world import World, WorldConfig
     from stepstone.stack.registry import controller_entry
     from stepstone.terrain import TerrainConfig, make_terrain
 
     try:
-        entry = controller_entry(controller)
+        name, controller_config = _configure(controller, config, set_)
+        entry = controller_entry(name)
         world = World(
             make_terrain(TerrainConfig(kind=terrain, seed=seed)),
             WorldConfig(oracle=entry.needs_oracle),
         )
-        ctrl = entry.make(VelocityCommand())
+        ctrl = entry.make(controller_config)
     except StepstoneError as exc:
         _fail(exc)
         return

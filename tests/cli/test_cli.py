@@ -10,7 +10,11 @@ import pytest
 from typer.testing import CliRunner
 
 from stepstone.cli import app
+from stepstone.control.standing import StandingConfig
+from stepstone.experiments.single_run import RunSpec
+from stepstone.overrides import to_dict
 from stepstone.sim.log import LOG_FIELDS, load_log
+from stepstone.stack.registry import controller_entry
 
 runner = CliRunner()
 
@@ -39,8 +43,90 @@ def test_run_writes_its_files(tmp_path: Path) -> None:
     assert summary["outcome"]["kind"] == "timeout"
     config = json.loads((out / "config.json").read_text())
     assert config["terrain"]["kind"] == "staggered" and config["terrain"]["seed"] == 2
+    assert config["controller"] == "stand"
+    assert config["controller_config"] == to_dict(StandingConfig())
     log = load_log(out / "log.npz")
     assert set(log) == set(LOG_FIELDS) and len(log["t_s"]) == 250
+
+
+def test_set_overrides_a_trot_run_end_to_end_and_config_json_re_creates_it(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "run"
+    args = ["run", "--terrain", "flat", "--controller", "convex", "--duration", "0.2"]
+    args += ["--no-video", "--vx", "0.3", "--set", "mpc_config.horizon=8"]
+    args += ["--set", "swing.kp=1400,1400,1600", "--set", "leg_gravity_compensation=false"]
+    result = runner.invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    config = json.loads((out / "config.json").read_text())
+    assert config["controller"] == "convex" and config["world"]["oracle"] is True
+    assert config["controller_config_type"] == "TrotControllerConfig"
+    entry = controller_entry("convex")
+    expected = entry.configure(
+        {
+            "command.vx_mps": 0.3,
+            "mpc_config.horizon": 8,
+            "swing.kp": (1400.0, 1400.0, 1600.0),
+            "leg_gravity_compensation": False,
+        }
+    )
+    # Every field, nested, not only the name.
+    assert config["controller_config"] == to_dict(expected)
+    assert config["controller_config"]["mpc_config"]["q_weights"][2] == 200.0
+    # The spec re-created from config.json is the one that ran.
+    spec = RunSpec.from_dict(config)
+    assert spec.controller == "convex" and spec.controller_config == expected
+    assert spec.to_dict() == config
+    # So is a run given config.json as its --config.
+    again = tmp_path / "again"
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--terrain",
+            "flat",
+            "--duration",
+            "0.2",
+            "--no-video",
+            "--out",
+            str(again),
+            "--config",
+            str(out / "config.json"),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads((again / "config.json").read_text()) == config
+
+
+def test_list_controllers_and_show_config(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["run", "--list-controllers"])
+    assert result.exit_code == 0, result.output
+    for name in ("stand", "gvmpc", "convex", "gvmpc-library", "convex-library"):
+        assert controller_entry(name).description in result.output
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            "--controller",
+            "gvmpc-library",
+            "--show-config",
+            "--set",
+            "trot.qs_duration_s=0.05",
+            "--set",
+            "mpc_config.horizon=12",
+            "--yaw-rate",
+            "0.2",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "mpc_config.horizon = 12" in result.output and "# int" in result.output
+    assert 'reference = "library"' in result.output
+    saved = tmp_path / "mine.toml"
+    saved.write_text(result.output)
+    again = runner.invoke(app, ["run", "--config", str(saved), "--show-config"])
+    assert again.exit_code == 0 and again.output == result.output
+    clash = runner.invoke(app, ["run", "--controller", "stand", "--config", str(saved)])
+    assert clash.exit_code == 2 and "is for controller 'gvmpc-library', not 'stand'" in clash.output
 
 
 def test_run_without_opengl_says_so_and_finishes(
@@ -88,6 +174,12 @@ def test_terrain_picture(tmp_path: Path) -> None:
         (["run", "--controller", "teleport", "--no-video"], "controller"),
         (["run", "--gap-min", "0.3", "--gap-max", "0.1", "--no-video"], "gap"),
         (["terrain", "--seed", "-1"], "seed"),
+        (["run", "--controller", "gvmpc", "--set", "mpc_config.horizn=3"], "mpc_config.horizn"),
+        (["run", "--controller", "gvmpc", "--set", "swing.kp=1,2"], "swing.kp='1,2'"),
+        (["run", "--controller", "gvmpc", "--set", "mpc_config.horizon=500"], "horizon=500"),
+        (["run", "--set", "kp"], "KEY=VALUE"),
+        (["run", "--vx", "0.3"], "--vx"),
+        (["run", "--config", "missing.toml"], "missing.toml"),
     ],
 )
 def test_bad_arguments_give_a_clear_error(tmp_path: Path, args: list[str], message: str) -> None:

@@ -1,14 +1,23 @@
-"""One trial, written to a folder: config, log, summary, plots, terrain picture, video."""
+"""One trial, written to a folder: config, log, summary, plots, terrain picture, video.
+
+``config.json`` is :meth:`RunSpec.to_dict`: the terrain, the controller's registry name
+and its full configuration (every field, nested: ``controller_config``), the world and
+run settings; :meth:`RunSpec.from_dict` reads it back to the same spec.
+:func:`configure_controller` resolves a controller's configuration from its registry
+defaults, a JSON/TOML file of fields (or a run's ``config.json``) and field overrides.
+"""
 
 from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from stepstone.errors import ConfigError
-from stepstone.planning.nominal_reference import VelocityCommand
+from stepstone.overrides import apply_overrides, from_dict, load_overrides_file, to_dict
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.plots import plot_run
 from stepstone.sim.types import Outcome
@@ -17,20 +26,105 @@ from stepstone.sim.world import World, WorldConfig
 from stepstone.stack.registry import controller_entry
 from stepstone.terrain import TerrainConfig, make_terrain, plot_terrain
 
+_SPEC_KEYS = ("terrain", "controller", "controller_config", "world", "run", "video")
+
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything that defines a single run; saved as ``config.json`` beside its results."""
+    """Everything that defines a single run; saved as ``config.json`` beside its results.
+
+    controller: a registry name (:mod:`stepstone.stack.registry`); controller_config: its
+    configuration (an instance of the entry's config type), None for the entry's default
+    (the spec then holds the default itself).
+    """
 
     terrain: TerrainConfig = field(default_factory=lambda: TerrainConfig(kind="random", seed=0))
     controller: str = "stand"
-    command: VelocityCommand = field(default_factory=VelocityCommand)
+    controller_config: Any = None
     world: WorldConfig = field(default_factory=WorldConfig)
     run: RunConfig = field(default_factory=RunConfig)
     video: bool = True
 
+    def __post_init__(self) -> None:
+        entry = controller_entry(self.controller)
+        if self.controller_config is None:
+            object.__setattr__(self, "controller_config", entry.default_config)
+        else:
+            entry.check_config(self.controller_config)
+
     def to_dict(self) -> dict[str, object]:
-        return asdict(self)
+        return {
+            "terrain": to_dict(self.terrain),
+            "controller": self.controller,
+            "controller_config_type": type(self.controller_config).__name__,
+            "controller_config": to_dict(self.controller_config),
+            "world": to_dict(self.world),
+            "run": to_dict(self.run),
+            "video": self.video,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
+        """The spec of :meth:`to_dict` (a missing field takes its default; a
+        ``controller_config`` with only some fields sets those over the entry's defaults)."""
+        extra = set(data) - {*_SPEC_KEYS, "controller_config_type"}
+        if extra:
+            raise ConfigError(
+                f"unknown run-spec field(s) {', '.join(sorted(extra))}: "
+                f"valid fields are {', '.join(_SPEC_KEYS)}"
+            )
+        entry = controller_entry(str(data.get("controller", "stand")))
+        fields = data.get("controller_config") or {}
+        if not isinstance(fields, Mapping):
+            raise ConfigError("controller_config must be a table of the controller's fields")
+        video = data.get("video", True)
+        if not isinstance(video, bool):
+            raise ConfigError(f"video={video!r} is not a valid value: expected bool")
+        return cls(
+            terrain=from_dict(TerrainConfig, data.get("terrain", {}), "terrain"),
+            controller=entry.name,
+            controller_config=apply_overrides(entry.default_config, fields),
+            world=from_dict(WorldConfig, data.get("world", {}), "world"),
+            run=from_dict(RunConfig, data.get("run", {}), "run"),
+            video=video,
+        )
+
+
+def read_controller_file(path: str | Path) -> tuple[str | None, dict[str, Any]]:
+    """(controller name or None, fields) of a ``--config`` file: a JSON or TOML table of
+    the controller configuration's fields (nested tables or dotted keys), optionally with
+    a top-level ``controller = "NAME"``; or a run's ``config.json`` (its
+    ``controller_config``, and its ``controller``)."""
+    data = load_overrides_file(path)
+    if "controller_config" in data:
+        name, fields = data.get("controller"), data["controller_config"]
+    else:
+        name, fields = data.pop("controller", None), data
+    if name is not None and not isinstance(name, str):
+        raise ConfigError(f"config file {str(path)!r}: controller={name!r} must be a name")
+    if not isinstance(fields, dict):
+        raise ConfigError(f"config file {str(path)!r}: controller_config must be a table")
+    return name, fields
+
+
+def configure_controller(
+    name: str | None = None,
+    config_file: str | Path | None = None,
+    overrides: Mapping[str, object] | None = None,
+) -> tuple[str, Any]:
+    """(registry name, configuration) of a run's controller: the entry's defaults, then the
+    fields of ``config_file`` (:func:`read_controller_file`), then ``overrides`` (dotted
+    path -> value, e.g. from ``--set``).  The name is ``name``, else the file's, else
+    ``"stand"``; a file written for another controller than ``name`` is a ConfigError."""
+    file_name, fields = (None, {}) if config_file is None else read_controller_file(config_file)
+    if name is not None and file_name is not None and name != file_name:
+        raise ConfigError(
+            f"config file {str(config_file)!r} is for controller {file_name!r}, not {name!r}: "
+            "leave out --controller, or the file's controller"
+        )
+    entry = controller_entry(name or file_name or "stand")
+    config = apply_overrides(apply_overrides(entry.default_config, fields), overrides or {})
+    return entry.name, config
 
 
 @dataclass(frozen=True)
@@ -53,11 +147,11 @@ def run_to_folder(spec: RunSpec, out_dir: str | Path) -> RunReport:
         # The trot controllers read the trunk state from ground truth until the
         # estimator is in the loop; say so in the saved config rather than fail.
         spec = replace(spec, world=replace(spec.world, oracle=True))
-    (out / "config.json").write_text(json.dumps(spec.to_dict(), indent=2, default=str))
+    (out / "config.json").write_text(json.dumps(spec.to_dict(), indent=2))
     terrain = make_terrain(spec.terrain)
     plot_terrain(terrain, out / "terrain.png")
     world = World(terrain, spec.world)
-    controller = entry.make(spec.command)
+    controller = entry.make(spec.controller_config)
     recorder, note = (None, "video not requested")
     if spec.video:
         recorder, note = VideoRecorder.create(world, out / "video.mp4")

@@ -1,65 +1,151 @@
-"""Controllers by name, so the CLI and experiments can swap them.
+"""Controllers by name, each with its default configuration, so the CLI and experiments
+can swap them and override their settings.
 
-Each entry makes a fresh controller from a :class:`VelocityCommand` (ignored by the
-standing controller) and says whether it needs the ground-truth trunk state (the trot
-controllers do, until the state estimator is wired into the loop).
+An entry is a name, a default configuration (a frozen dataclass), a one-line description
+and a factory ``config -> Controller``; ``needs_oracle`` says whether the controller reads
+the ground-truth trunk state (the trot controllers do, until the state estimator is wired
+into the loop).  ``entry.configure(overrides)`` applies field overrides by dotted path
+(:func:`stepstone.overrides.apply_overrides`), ``entry.make(config)`` builds the
+controller.  The trot entries' defaults command 0.25 m/s forward (``command.vx_mps``), the
+speed ``stepstone run`` has always trotted at.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any, Generic, TypeVar
 
-from stepstone.control.standing import StandingController
+from stepstone.control.standing import StandingConfig, StandingController
 from stepstone.errors import ConfigError
+from stepstone.overrides import apply_overrides, to_toml
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import Controller
+from stepstone.stack.trot_config import TrotControllerConfig
+
+C = TypeVar("C")
+
+#: The velocity command of the trot entries' default configurations.
+DEFAULT_TROT_COMMAND = VelocityCommand(vx_mps=0.25)
 
 
 @dataclass(frozen=True)
-class ControllerEntry:
-    make: Callable[[VelocityCommand], Controller]
-    needs_oracle: bool
+class ControllerEntry(Generic[C]):
+    """A registered controller: ``factory(default_config)`` is the default controller."""
+
+    name: str
+    default_config: C
     description: str
+    factory: Callable[[C], Controller]
+    needs_oracle: bool = False
+
+    @property
+    def config_type(self) -> type[C]:
+        return type(self.default_config)
+
+    def configure(self, overrides: Mapping[str, object] | None = None) -> C:
+        """The default configuration with ``overrides`` (dotted path -> value) applied."""
+        return apply_overrides(self.default_config, overrides or {})
+
+    def check_config(self, config: object) -> C:
+        """``config`` if it is this entry's configuration type, else a ConfigError."""
+        if not isinstance(config, self.config_type):
+            raise ConfigError(
+                f"controller {self.name!r} takes a {self.config_type.__name__}, "
+                f"not a {type(config).__name__}"
+            )
+        return config
+
+    def make(self, config: C | None = None) -> Controller:
+        """A fresh controller with ``config`` (None: the default configuration)."""
+        cfg = self.default_config if config is None else self.check_config(config)
+        return self.factory(cfg)
 
 
-def _trot(mpc: str, reference: str = "nominal") -> Callable[[VelocityCommand], Controller]:
-    def make(command: VelocityCommand) -> Controller:
-        from stepstone.stack.trot import TrotController, TrotControllerConfig
+def _make_trot(config: TrotControllerConfig) -> Controller:
+    from stepstone.stack.trot import TrotController  # the MPCs load only when needed
 
-        return TrotController(TrotControllerConfig(mpc=mpc, command=command, reference=reference))
-
-    return make
+    return TrotController(config)
 
 
-CONTROLLERS: dict[str, ControllerEntry] = {
-    "stand": ControllerEntry(
-        lambda _command: StandingController(), False, "joint PD to the nominal stance"
-    ),
-    "gvmpc": ControllerEntry(
-        _trot("gvmpc"), True, "trot: geometric variational MPC + Bézier swing legs"
-    ),
-    "convex": ControllerEntry(
-        _trot("convex"), True, "trot: Jacobian-linearized convex MPC + Bézier swing legs"
-    ),
-    "gvmpc-library": ControllerEntry(
-        _trot("gvmpc", "library"), True, "trot: GVMPC tracking the gait library's trot"
-    ),
-    "convex-library": ControllerEntry(
-        _trot("convex", "library"), True, "trot: convex MPC tracking the gait library's trot"
-    ),
+def _trot(name: str, mpc: str, reference: str, description: str) -> ControllerEntry[Any]:
+    config = TrotControllerConfig(mpc=mpc, reference=reference, command=DEFAULT_TROT_COMMAND)
+    return ControllerEntry(name, config, description, _make_trot, needs_oracle=True)
+
+
+CONTROLLERS: dict[str, ControllerEntry[Any]] = {
+    e.name: e
+    for e in (
+        ControllerEntry(
+            "stand", StandingConfig(), "joint PD to the nominal stance", StandingController
+        ),
+        _trot("gvmpc", "gvmpc", "nominal", "trot: geometric variational MPC + Bézier swing legs"),
+        _trot(
+            "convex",
+            "convex",
+            "nominal",
+            "trot: Jacobian-linearized convex MPC + Bézier swing legs",
+        ),
+        _trot("gvmpc-library", "gvmpc", "library", "trot: GVMPC tracking the gait library's trot"),
+        _trot(
+            "convex-library",
+            "convex",
+            "library",
+            "trot: convex MPC tracking the gait library's trot",
+        ),
+    )
 }
 
 
-def controller_entry(name: str) -> ControllerEntry:
+def controller_names() -> tuple[str, ...]:
+    """The registered names, in registration order."""
+    return tuple(CONTROLLERS)
+
+
+def controller_entry(name: str) -> ControllerEntry[Any]:
     try:
         return CONTROLLERS[name]
     except KeyError:
         raise ConfigError(
-            f"controller={name!r} is not known: choose one of {', '.join(sorted(CONTROLLERS))}"
+            f"controller={name!r} is not known: choose one of {', '.join(CONTROLLERS)}"
         ) from None
 
 
-def make_controller(name: str, command: VelocityCommand | None = None) -> Controller:
-    """A fresh controller registered under ``name`` (see ``CONTROLLERS``)."""
-    return controller_entry(name).make(command or VelocityCommand())
+def controllers_table() -> str:
+    """One line per controller: name, description, configuration type, oracle need."""
+    width = max(len(name) for name in CONTROLLERS)
+    lines = [
+        f"{e.name:<{width}}  {e.description}  ({e.config_type.__name__}"
+        + ("; ground-truth state)" if e.needs_oracle else ")")
+        for e in CONTROLLERS.values()
+    ]
+    lines.append("(stepstone run --controller NAME --show-config prints a controller's fields)")
+    return "\n".join(lines)
+
+
+def config_text(name: str, config: object) -> str:
+    """Controller ``name``'s ``config`` as TOML that ``stepstone run --config`` reads back:
+    a header, ``controller = "NAME"``, then every field by dotted path with its type."""
+    entry = controller_entry(name)
+    entry.check_config(config)
+    return (
+        f"# {name}: {entry.description}\n"
+        f"# {type(config).__name__}: change a field with --set KEY=VALUE, or save this as a\n"
+        "# .toml file, edit it and pass it to --config\n"
+        f'controller = "{name}"\n' + to_toml(config)
+    )
+
+
+def make_controller(
+    name: str,
+    command: VelocityCommand | None = None,
+    overrides: Mapping[str, object] | None = None,
+) -> Controller:
+    """A fresh controller registered under ``name``: its default configuration with
+    ``command`` (for the controllers that take one; ignored by ``stand``) and then the
+    field ``overrides`` applied."""
+    entry = controller_entry(name)
+    config = entry.default_config
+    if command is not None and hasattr(config, "command"):
+        config = replace(config, command=command)
+    return entry.make(apply_overrides(config, overrides or {}))
