@@ -226,6 +226,10 @@ def test_to_dict_from_dict_round_trip() -> None:
     assert from_dict(Outer, {}) == Outer()  # a missing field takes its default
     with pytest.raises(ConfigError, match=r"unknown field 'inner\.gian' of Inner"):
         from_dict(Outer, {"inner": {"gian": 1.0}})
+    with pytest.raises(ConfigError, match=r"inner=\[1.0\] .* expected Inner"):
+        from_dict(Outer, {"inner": [1.0]})
+    with pytest.raises(ConfigError, match="Outer must be a table of fields"):
+        from_dict(Outer, [1.0])  # type: ignore[arg-type]
 
 
 def test_to_toml_reads_back_to_the_same_configuration() -> None:
