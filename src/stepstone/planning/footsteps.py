@@ -1,0 +1,428 @@
+"""Footstep planner: the touchdowns of the next steps, on steppable terrain, looking ahead.
+
+The paper's footstep planning (Agrawal et al. 2022, Sec. IV-B): for each upcoming
+touchdown, the library's nominal foothold; then the step length closest to it whose
+foothold lies on steppable terrain, with a lateral adjustment where the stones demand it.
+Here every foot looks ``lookahead_steps_per_foot`` swings ahead (≥ 2), so a large gap is
+prepared for (the foot lands where the next swing can cross) rather than discovered.
+
+Convention (:mod:`stepstone.library.step_lengths`): a trot step moves one diagonal pair;
+the step's (left, right) step lengths are the world-x displacements of its left and right
+swinging foot (FL + RR, or RL + FR); the look-ahead's steps alternate the pairs, starting
+with ``first_swing`` ("FL+RR" or "FR+RL", as in :meth:`GaitLibrary.query`). Step 0 gives
+the library's l0, step 1 its l1: ``library.query(plan.l0, plan.l1,
+first_swing=plan.first_swing)``. The robot walks along world +x (the courses' direction);
+lateral offsets are in world y, from each foot's *line* (its nominal y; default the
+foot's current y). They go to the swing targets only: the library's gaits keep y.
+
+Algorithm (:mod:`stepstone.planning.footstep_search`): the feet are planned one by one,
+each by an exact dynamic programme over a lattice of candidate touchdowns along its line
+(spacing ``resolution_m``; lateral offsets every ``lateral_resolution_m`` up to
+``lateral_limit_m``) minimising Σ w_s (s_k − s_nominal,k)² + w_lat lateral_k² over its
+look-ahead, subject to every s_k in ``step_range_m``, every touchdown on a steppable cell
+of its map (front legs ``front_map``, hind legs ``hind_map``: the map's memory), and the
+foot never more than ``max_lag_m`` behind where the nominal steps would have put it. The
+masks already keep the edge margin, so a plan never lands outside the mask. The feet are
+independent (the library's gaits take any (l0, l1) in range): the cost is the sum.
+
+A foot that cannot keep within ``max_lag_m`` of its nominal progression over the look-ahead
+is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
+seen (``"unknown"``: cells of unknown height or off the map), or nominal steps longer than
+the range allows (``"range"``). Then ``feasible`` is False and ``reason`` says which foot,
+where and why: the closed loop should make a controlled stop, never a blind step. Its
+targets are still steppable: the best footholds up to where it is blocked, then held
+(step length 0, ``planned`` False). Note the criterion is progress: when the nominal
+progression over the look-ahead is shorter than ``max_lag_m`` (a very slow command),
+marking time in front of a gap still counts as feasible (the plan's step lengths are 0).
+
+Performance: about 0.5 ms per plan at the defaults (``benchmarks/footstep_planner.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stepstone.errors import ConfigError, SensorError, check_choice, check_range
+from stepstone.library.grid import PAPER_VALUES_M, LibraryGrid
+from stepstone.library.step_lengths import MAX_STEP_M, SWING_LEGS
+from stepstone.perception.footholds import FootholdMap
+from stepstone.planning.footstep_search import (
+    BLOCK_CODES,
+    FootSearch,
+    SearchSpec,
+    lateral_offsets,
+    search_feet,
+)
+from stepstone.terrain.feasibility import DEFAULT_LATERAL_TOLERANCE_M
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
+FIRST_SWINGS: tuple[str, ...] = ("FL+RR", "FR+RL")
+"""Which pair swings first: SWING_LEGS[0] = (FL, RR) or SWING_LEGS[1] = (RL, FR)."""
+DEFAULT_STEP_RANGE_M: tuple[float, float] = (min(PAPER_VALUES_M), max(PAPER_VALUES_M))
+"""The step range of the default library grid, m (a planner for another library takes its
+range with :meth:`FootstepPlannerConfig.from_grid`)."""
+_MAX_CANDIDATES = 1000
+
+
+@dataclass(frozen=True)
+class FootstepPlannerConfig:
+    """Parameters of :class:`FootstepPlanner` (lengths in m, weights in 1/m²).
+
+    Attributes:
+        step_range_m: (min, max) step length of one swing, m — the library's grid range
+            (:meth:`from_grid`, :meth:`from_library`); min < max, max > 0, |·| ≤ 0.4.
+        lateral_limit_m: largest lateral offset of a touchdown from its foot's line, m.
+            Allowed [0, 0.15]. Default: the course-feasibility oracle's lateral tolerance
+            (6 cm): random courses keep a foothold within 5.7 cm of the foot lines in
+            every row, and most of them need more than 4 cm somewhere.
+        resolution_m: spacing of the candidate touchdowns along x (the step-length
+            resolution), m. Allowed [0.001, 0.05], at most 1000 steps across the range.
+        lateral_resolution_m: spacing of the lateral offsets, m. Allowed [0.001, 0.05].
+        lookahead_steps_per_foot: swings planned per foot (the plan covers twice as many
+            trot steps). Allowed [2, 8].
+        step_weight: weight of (s − s_nominal)², 1/m². Allowed (0, 1e6].
+        lateral_weight: weight of lateral², 1/m². Allowed [0, 1e6].
+        max_lag_m: how far a foot may fall behind its nominal progression (lift-off x
+            plus the nominal step lengths so far) before the way ahead counts as blocked,
+            m. Allowed [0, 2].
+    """
+
+    step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
+    lateral_limit_m: float = DEFAULT_LATERAL_TOLERANCE_M
+    resolution_m: float = 0.005
+    lateral_resolution_m: float = 0.01
+    lookahead_steps_per_foot: int = 3
+    step_weight: float = 1.0
+    lateral_weight: float = 4.0
+    max_lag_m: float = 0.2
+
+    def __post_init__(self) -> None:
+        try:
+            lo, hi = (float(v) for v in self.step_range_m)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"step_range_m={self.step_range_m!r}: need (min, max) step lengths in m"
+            ) from None
+        if (
+            not (math.isfinite(lo) and math.isfinite(hi) and -MAX_STEP_M <= lo < hi <= MAX_STEP_M)
+            or not hi > 0.0
+        ):
+            raise ConfigError(
+                f"step_range_m={self.step_range_m!r}: need finite min < max in "
+                f"[−{MAX_STEP_M}, {MAX_STEP_M}] m with max > 0"
+            )
+        object.__setattr__(self, "step_range_m", (lo, hi))
+        check_range("lateral_limit_m", self.lateral_limit_m, 0.0, 0.15)
+        check_range("resolution_m", self.resolution_m, 0.001, 0.05)
+        check_range("lateral_resolution_m", self.lateral_resolution_m, 0.001, 0.05)
+        n = self.lookahead_steps_per_foot
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 8:
+            raise ConfigError(f"lookahead_steps_per_foot={n!r}: allowed integers in [2, 8]")
+        check_range("step_weight", self.step_weight, 1e-12, 1e6)
+        check_range("lateral_weight", self.lateral_weight, 0.0, 1e6)
+        check_range("max_lag_m", self.max_lag_m, 0.0, 2.0)
+        if (hi - lo) / self.resolution_m > _MAX_CANDIDATES:
+            raise ConfigError(
+                f"resolution_m={self.resolution_m!r} gives more than {_MAX_CANDIDATES} step "
+                f"lengths across step_range_m={self.step_range_m!r}: choose a coarser one"
+            )
+
+    @classmethod
+    def from_grid(cls, grid: LibraryGrid, **overrides: Any) -> FootstepPlannerConfig:
+        """A config whose step range is the grid's [min L, max L] (the library never
+        extrapolates), other fields from ``overrides`` or the defaults."""
+        if not isinstance(grid, LibraryGrid):
+            raise ConfigError(f"grid must be a LibraryGrid, got {type(grid).__name__}")
+        names = {f.name for f in fields(cls)} - {"step_range_m"}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ConfigError(f"unknown FootstepPlannerConfig fields {unknown}")
+        v = grid.values
+        return cls(step_range_m=(float(v[0]), float(v[-1])), **overrides)
+
+    @classmethod
+    def from_library(cls, library: Any, **overrides: Any) -> FootstepPlannerConfig:
+        """:meth:`from_grid` of a :class:`~stepstone.library.GaitLibrary`'s grid."""
+        return cls.from_grid(library.grid, **overrides)
+
+    @property
+    def n_steps(self) -> int:
+        """Trot steps the plan covers (two per foot-swing of the look-ahead)."""
+        return 2 * self.lookahead_steps_per_foot
+
+
+def _frozen(a: ArrayLike, dtype: type[np.generic]) -> NDArray[Any]:
+    out = np.array(a, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class FootstepPlan:
+    """The planner's answer over ``n_steps`` trot steps k = 0 … n_steps − 1 (arrays
+    read-only; lengths in m, positions world xy).
+
+    Attributes:
+        first_swing: the pair of step 0, "FL+RR" or "FR+RL" (pass it to
+            :meth:`GaitLibrary.query` with ``l0``, ``l1``).
+        swing_legs: (left leg, right leg) swinging in each step (FR=0, FL=1, RR=2, RL=3).
+        step_lengths_m: (n_steps, 2) (left, right) x step length of each step, m.
+        targets_world: (n_steps, 2, 2) touchdown xy of (left, right) in each step, m.
+        lateral_offsets_m: (n_steps, 2) touchdown y minus the foot's line y, m.
+        nominal_steps_m: (n_steps, 2) the nominal step lengths planned against, m.
+        planned: (n_steps, 2) the touchdown is a chosen steppable foothold (False: the
+            foot is blocked before it and held, step length 0).
+        foot_feasible: (4,) per leg, a steppable sequence over its whole look-ahead exists.
+        foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
+        foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
+            within its look-ahead (for a blocked leg: where the steppable terrain it can
+            reach ends), m.
+        feasible: every leg feasible.
+        reason: "" when feasible, else one sentence per blocked leg.
+        cost: the objective Σ w_s (s − s_nominal)² + w_lat lateral² of the planned steps.
+    """
+
+    first_swing: str
+    swing_legs: tuple[tuple[int, int], ...]
+    step_lengths_m: FloatArray
+    targets_world: FloatArray
+    lateral_offsets_m: FloatArray
+    nominal_steps_m: FloatArray
+    planned: BoolArray
+    foot_feasible: BoolArray
+    foot_blocked: tuple[str, ...]
+    foot_frontier_x_m: FloatArray
+    feasible: bool
+    reason: str
+    cost: float
+
+    @property
+    def n_steps(self) -> int:
+        """Number of trot steps planned."""
+        return len(self.swing_legs)
+
+    @property
+    def l0(self) -> FloatArray:
+        """(left, right) step lengths of the next step, m: the library's l0."""
+        return self.step_lengths_m[0]
+
+    @property
+    def l1(self) -> FloatArray:
+        """(left, right) step lengths of the step after, m: the library's l1."""
+        return self.step_lengths_m[1]
+
+    @property
+    def next_legs(self) -> tuple[int, int]:
+        """(left, right) legs of the next step."""
+        return self.swing_legs[0]
+
+    @property
+    def next_targets_world(self) -> FloatArray:
+        """(2, 2) touchdown xy of the next step's (left, right) foot, m."""
+        return self.targets_world[0]
+
+    @property
+    def blocked(self) -> str:
+        """ "" when feasible, else "unknown" if some leg is blocked by unseen terrain, else
+        "gap" or "range"."""
+        codes = set(self.foot_blocked) - {""}
+        for code in ("unknown", "gap", "range"):
+            if code in codes:
+                return code
+        return ""
+
+    def footholds_by_leg(self) -> FloatArray:
+        """(4, n_steps // 2, 2) each leg's touchdowns over the look-ahead, in order, m."""
+        out = np.empty((4, self.n_steps // 2, 2))
+        count = [0, 0, 0, 0]
+        for k, legs in enumerate(self.swing_legs):
+            for side, leg in enumerate(legs):
+                out[leg, count[leg]] = self.targets_world[k, side]
+                count[leg] += 1
+        return out
+
+
+def _as_feet(p: ArrayLike) -> FloatArray:
+    try:
+        a = np.asarray(p, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise SensorError(f"p_feet_world must be a real (4, 2) or (4, 3) array: {exc}") from None
+    if a.ndim != 2 or a.shape[0] != 4 or a.shape[1] not in (2, 3):
+        raise SensorError(
+            f"p_feet_world has shape {a.shape}: need (4, 2) or (4, 3) world positions of "
+            "FR, FL, RR, RL, m"
+        )
+    if not np.isfinite(a).all():
+        raise SensorError("p_feet_world contains NaN or inf: every coordinate must be finite")
+    return a[:, :2]
+
+
+def _as_nominal(nominal: ArrayLike, n_steps: int) -> FloatArray:
+    try:
+        a = np.asarray(nominal, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"nominal_steps_m must be real numbers: {exc}") from None
+    if a.shape in ((), (2,), (n_steps, 2)):
+        a = np.broadcast_to(a, (n_steps, 2))
+    else:
+        raise ConfigError(
+            f"nominal_steps_m has shape {a.shape}: need a number, (left, right) or "
+            f"({n_steps}, 2) step lengths in m"
+        )
+    if not np.isfinite(a).all() or np.abs(a).max() > MAX_STEP_M:
+        raise ConfigError(f"nominal_steps_m must be finite with |s| ≤ {MAX_STEP_M} m")
+    return np.array(a)
+
+
+class FootstepPlanner:
+    """Plans footholds on steppable terrain (module docstring); stateless between calls."""
+
+    def __init__(self, config: FootstepPlannerConfig | None = None) -> None:
+        cfg = FootstepPlannerConfig() if config is None else config
+        if not isinstance(cfg, FootstepPlannerConfig):
+            raise ConfigError(f"config must be a FootstepPlannerConfig, got {type(cfg)}")
+        self.config = cfg
+        self._spec = SearchSpec(
+            step_min_m=cfg.step_range_m[0],
+            step_max_m=cfg.step_range_m[1],
+            resolution_m=cfg.resolution_m,
+            lateral_offsets_m=lateral_offsets(cfg.lateral_limit_m, cfg.lateral_resolution_m),
+            step_weight=cfg.step_weight,
+            lateral_weight=cfg.lateral_weight,
+            max_lag_m=cfg.max_lag_m,
+        )
+
+    def with_config(self, **changes: Any) -> FootstepPlanner:
+        """A planner with some config fields changed."""
+        return FootstepPlanner(replace(self.config, **changes))
+
+    def plan(
+        self,
+        p_feet_world: ArrayLike,
+        first_swing: str,
+        nominal_steps_m: ArrayLike,
+        front_map: FootholdMap,
+        hind_map: FootholdMap | None = None,
+        foot_line_y_m: ArrayLike | None = None,
+    ) -> FootstepPlan:
+        """Footholds for the next ``config.n_steps`` trot steps.
+
+        Args:
+            p_feet_world: (4, 2) or (4, 3) world positions of FR, FL, RR, RL, m: the stance
+                feet where they stand, a swinging foot at its lift-off foothold (the step
+                lengths are measured from it).
+            first_swing: the pair that swings next, "FL+RR" or "FR+RL".
+            nominal_steps_m: the nominal (left, right) step lengths, m: a number (every
+                foot, every step), a (2,) pair (every step) or (n_steps, 2) per step —
+                e.g. commanded speed × the gait's step period, or the library's nominal
+                foothold minus the lift-off foothold for step 0.
+            front_map: where FR and FL may land.
+            hind_map: where RR and RL may land (the map's memory); default ``front_map``.
+            foot_line_y_m: (4,) world y of each foot's line (its nominal lateral
+                position, e.g. the hips' lines), m; the lateral limit is measured from it.
+                Default: each foot's current y.
+
+        Raises:
+            SensorError: foot positions or lines of the wrong shape, NaN or inf.
+            ConfigError: a bad ``first_swing``, nominal steps, or a map that is not a
+                :class:`FootholdMap`.
+        """
+        feet = _as_feet(p_feet_world)
+        check_choice("first_swing", first_swing, FIRST_SWINGS)
+        n_steps = self.config.n_steps
+        nominal = _as_nominal(nominal_steps_m, n_steps)
+        hind = front_map if hind_map is None else hind_map
+        for name, m in (("front_map", front_map), ("hind_map", hind)):
+            if not isinstance(m, FootholdMap):
+                raise ConfigError(f"{name} must be a FootholdMap, got {type(m).__name__}")
+        if foot_line_y_m is None:
+            lines = feet[:, 1].copy()
+        else:
+            lines = np.asarray(foot_line_y_m, dtype=np.float64)
+            if lines.shape != (4,) or not np.isfinite(lines).all():
+                raise SensorError(
+                    f"foot_line_y_m={foot_line_y_m!r}: need 4 finite world y values, m"
+                )
+        p0 = FIRST_SWINGS.index(first_swing)
+        swing_legs = tuple(SWING_LEGS[(p0 + k) % 2] for k in range(n_steps))
+        targets = np.empty((n_steps, 2, 2))
+        steps = np.empty((n_steps, 2))
+        lateral = np.empty((n_steps, 2))
+        planned = np.empty((n_steps, 2), dtype=np.bool_)
+        feasible = np.empty(4, dtype=np.bool_)
+        frontier = np.empty(4)
+        blocked: list[str] = [""] * 4
+        reasons: list[str] = []
+        cost = 0.0
+        ks_leg = [[k for k in range(n_steps) if leg in swing_legs[k]] for leg in range(4)]
+        sides = np.array([swing_legs[ks[0]].index(leg) for leg, ks in enumerate(ks_leg)])
+        results = search_feet(
+            self._spec,
+            (front_map, front_map, hind, hind),
+            feet,
+            lines,
+            sides,
+            np.stack([nominal[ks, sides[leg]] for leg, ks in enumerate(ks_leg)]),
+        )
+        for leg, (ks, r) in enumerate(zip(ks_leg, results, strict=True)):
+            side = int(sides[leg])
+            targets[ks, side] = r.xy_world
+            steps[ks, side] = r.step_m
+            lateral[ks, side] = r.lateral_m
+            planned[ks, side] = r.planned
+            feasible[leg] = not r.blocked
+            frontier[leg] = r.frontier_x_m
+            blocked[leg] = r.blocked
+            cost += r.cost
+            if r.blocked:
+                reasons.append(self._reason(leg, r, feet[leg], ks))
+        assert all(code in BLOCK_CODES for code in blocked)
+        return FootstepPlan(
+            first_swing=first_swing,
+            swing_legs=swing_legs,
+            step_lengths_m=_frozen(steps, np.float64),
+            targets_world=_frozen(targets, np.float64),
+            lateral_offsets_m=_frozen(lateral, np.float64),
+            nominal_steps_m=_frozen(nominal, np.float64),
+            planned=_frozen(planned, np.bool_),
+            foot_feasible=_frozen(feasible, np.bool_),
+            foot_blocked=tuple(blocked),
+            foot_frontier_x_m=_frozen(frontier, np.float64),
+            feasible=bool(feasible.all()),
+            reason=" ".join(reasons),
+            cost=cost,
+        )
+
+    def _reason(self, leg: int, r: FootSearch, xy0: FloatArray, ks: list[int]) -> str:
+        """One sentence on why a leg is blocked."""
+        cfg = self.config
+        j = int(r.planned.sum())
+        where = f"at its swing {j + 1} of {len(ks)} (trot step {ks[j]})"
+        head = f"{LEG_NAMES[leg]} (lift-off x={xy0[0]:.3f} m) is blocked {where}:"
+        lo, hi = cfg.step_range_m
+        if r.blocked == "range":
+            return (
+                f"{head} even steps of {hi:g} m fall more than max_lag_m={cfg.max_lag_m:g} m "
+                "behind the nominal steps (the nominal outruns the step range)."
+            )
+        assert r.window_x_m is not None
+        w0, w1 = r.window_x_m
+        band = f"|lateral| ≤ {cfg.lateral_limit_m:g} m"
+        if r.blocked == "unknown":
+            return (
+                f"{head} the footholds it could reach (x {w0:.3f}–{w1:.3f} m, {band}) are "
+                "not all known to the map (unseen or off the map): stop, do not step blind."
+            )
+        return (
+            f"{head} no steppable foothold at x {w0:.3f}–{w1:.3f} m ({band}) and the "
+            f"steppable terrain it reaches ends at x={r.frontier_x_m:.3f} m: a gap wider "
+            f"than the largest step {hi:g} m (step range [{lo:g}, {hi:g}] m, "
+            f"max_lag_m={cfg.max_lag_m:g} m)."
+        )

@@ -1,0 +1,502 @@
+"""Footstep planner: steppable footholds nearest the nominal (against a brute-force search),
+look-ahead before gaps, lateral adjustment, infeasibility with reasons, bad inputs, and
+walks over seeded courses on oracle maps checked against the course-feasibility oracle."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+from stepstone.errors import ConfigError, SensorError, StepstoneError
+from stepstone.library import GaitLibrary, LibraryGrid
+from stepstone.library.step_lengths import SWING_LEGS
+from stepstone.perception.footholds import FootholdMap
+from stepstone.perception.grid import GridGeometry
+from stepstone.perception.oracle import oracle_foothold_map
+from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner, FootstepPlannerConfig
+from stepstone.terrain import (
+    NOMINAL_FOOT_Y_M,
+    Terrain,
+    TerrainConfig,
+    course_feasibility,
+    make_terrain,
+)
+
+Y = NOMINAL_FOOT_Y_M
+LINES = np.array([-Y, Y, -Y, Y])  # FR, FL, RR, RL foot lines
+RES = 0.01  # hand-made maps' cell, m
+Rect = tuple[float, float, float, float]  # x0, x1, y0, y1 (cell centres inside count)
+
+
+def rect_map(
+    steppable: list[Rect],
+    unknown: tuple[Rect, ...] = (),
+    x_range: tuple[float, float] = (-1.0, 3.0),
+) -> FootholdMap:
+    """A map of RES cells over x_range × [-0.5, 0.5]: steppable where a cell centre lies in
+    a ``steppable`` rectangle, height 0 there and -0.2 (the pit) elsewhere, NaN (unknown,
+    not steppable) in ``unknown`` rectangles."""
+    nx = round((x_range[1] - x_range[0]) / RES)
+    g = GridGeometry((x_range[0], -0.5), RES, (nx, round(1.0 / RES)))
+    c = g.centers_xy()
+
+    def inside(rects: list[Rect]) -> np.ndarray:
+        out = np.zeros(g.shape, dtype=bool)
+        for x0, x1, y0, y1 in rects:
+            out |= (c[..., 0] >= x0) & (c[..., 0] <= x1) & (c[..., 1] >= y0) & (c[..., 1] <= y1)
+        return out
+
+    ok, unk = inside(steppable), inside(list(unknown))
+    height = np.where(ok, 0.0, -0.2)
+    height[unk] = np.nan
+    return FootholdMap(g, ok & ~unk, height)
+
+
+def strips(*intervals: tuple[float, float]) -> FootholdMap:
+    """Steppable x-intervals across the whole width."""
+    return rect_map([(a, b, -0.5, 0.5) for a, b in intervals])
+
+
+FEET0 = np.array([[0.0, -Y], [0.0, Y], [0.0, -Y], [0.0, Y]])  # every foot at x = 0
+
+
+def assert_planned_steppable(plan: FootstepPlan, front: FootholdMap, hind: FootholdMap) -> None:
+    for k, legs in enumerate(plan.swing_legs):
+        for side, leg in enumerate(legs):
+            if plan.planned[k, side]:
+                fmap = front if leg < 2 else hind
+                assert fmap.is_steppable(plan.targets_world[k, side]), (k, leg)
+
+
+# ----------------------------------------------------------------------- nominal
+def test_on_flat_ground_the_plan_is_the_nominal_exactly() -> None:
+    planner = FootstepPlanner()
+    rng = np.random.default_rng(0)
+    nominal = rng.uniform(-0.15, 0.18, size=(planner.config.n_steps, 2))
+    feet = np.array([[0.18, -Y], [0.18, Y], [-0.18, -Y], [-0.18, Y]])
+    plan = planner.plan(feet, "FR+RL", nominal, strips((-1.0, 3.0)))
+    assert plan.feasible and plan.reason == "" and plan.blocked == ""
+    np.testing.assert_allclose(plan.step_lengths_m, nominal, atol=1e-12)
+    np.testing.assert_array_equal(plan.lateral_offsets_m, 0.0)
+    assert plan.cost == pytest.approx(0.0, abs=1e-20)
+    assert plan.swing_legs[0] == SWING_LEGS[1] and plan.next_legs == (3, 0)
+    by_leg = plan.footholds_by_leg()
+    for leg in range(4):  # each leg's touchdowns are its lift-off plus its steps
+        ks = [k for k, legs in enumerate(plan.swing_legs) if leg in legs]
+        s = [nominal[k, plan.swing_legs[k].index(leg)] for k in ks]
+        np.testing.assert_allclose(by_leg[leg, :, 0], feet[leg, 0] + np.cumsum(s), atol=1e-12)
+        np.testing.assert_allclose(by_leg[leg, :, 1], feet[leg, 1])
+
+
+@pytest.mark.parametrize(
+    ("nominal", "gap"), [(0.15, (0.12, 0.21)), (0.19, (0.12, 0.21)), (0.10, (0.07, 0.145))]
+)
+def test_the_first_foothold_is_the_steppable_one_nearest_the_nominal(
+    nominal: float, gap: tuple[float, float]
+) -> None:
+    """A gap around the nominal foothold, flat beyond it (every later nominal step lands
+    on the flat): only the first step deviates, and it lands on the steppable point
+    nearest the nominal (a 1 mm scan of the mask)."""
+    fmap = strips((-1.0, gap[0]), (gap[1], 3.0))
+    planner = FootstepPlanner()
+    plan = planner.plan(FEET0, "FL+RR", nominal, fmap)
+    assert plan.feasible
+    scan = np.arange(-0.2, 0.2, 0.001)
+    ok = fmap.is_steppable(np.stack([scan, np.full_like(scan, Y)], axis=-1))
+    nearest = scan[ok][np.argmin(np.abs(scan[ok] - nominal))]
+    for side in (0, 1):
+        x = plan.targets_world[0, side, 0]
+        assert fmap.is_steppable(plan.targets_world[0, side])
+        assert abs(x - nearest) <= planner.config.resolution_m + 1e-9
+        assert plan.lateral_offsets_m[0, side] == 0.0
+    np.testing.assert_allclose(plan.step_lengths_m[2:], nominal, atol=1e-12)
+
+
+# ------------------------------------------------------------------ brute force
+def brute_force(
+    cfg: FootstepPlannerConfig,
+    fmap: FootholdMap,
+    xy0: np.ndarray,
+    y_line: float,
+    nominal: np.ndarray,
+) -> float:
+    """Least cost over every sequence of candidate swings (steps n + d·h within the
+    range, offsets k·δ within the limit) that lands on steppable cells and never falls
+    more than max_lag_m behind the nominal progression; inf if there is none."""
+    h, (lo, hi) = cfg.resolution_m, cfg.step_range_m
+    n_o = math.floor(cfg.lateral_limit_m / cfg.lateral_resolution_m + 1e-9)
+    offsets = np.arange(-n_o, n_o + 1) * cfg.lateral_resolution_m
+    per_swing = []
+    for n in nominal:
+        d = np.arange(math.ceil((lo - n) / h - 1e-9), math.floor((hi - n) / h + 1e-9) + 1)
+        per_swing.append([(n + di * h, o) for di in d for o in offsets])
+    grids = np.meshgrid(*[np.arange(len(c)) for c in per_swing], indexing="ij")
+    combos = np.stack(
+        [np.asarray(c)[g.ravel()] for c, g in zip(per_swing, grids, strict=True)], axis=1
+    )  # (C, J, 2): step, offset
+    x = xy0[0] + np.cumsum(combos[:, :, 0], axis=1)
+    pts = np.stack([x, y_line + combos[:, :, 1]], axis=-1)
+    ok = fmap.is_steppable(pts).all(axis=1)
+    ok &= (x >= xy0[0] + np.cumsum(nominal) - cfg.max_lag_m - 1e-9).all(axis=1)
+    cost = cfg.step_weight * ((combos[:, :, 0] - nominal) ** 2).sum(axis=1)
+    cost += cfg.lateral_weight * (combos[:, :, 1] ** 2).sum(axis=1)
+    return float(cost[ok].min()) if ok.any() else math.inf
+
+
+def random_map(rng: np.random.Generator) -> FootholdMap:
+    """Random stones: x-intervals across the width, some narrowed laterally."""
+    rects: list[Rect] = [(-1.0, 0.02, -0.5, 0.5)]
+    x = 0.02
+    while x < 1.5:
+        x0 = x + rng.uniform(0.02, 0.24)
+        x1 = x0 + rng.uniform(0.0, 0.1)
+        if rng.random() < 0.5:
+            rects.append((x0, x1, -0.5, 0.5))
+        else:  # only a lateral strip near each line
+            for sign in (-1.0, 1.0):
+                c = sign * Y + rng.uniform(-0.04, 0.04)
+                rects.append((x0, x1, c - 0.01, c + 0.01))
+        x = x1
+    return rect_map(rects)
+
+
+@pytest.mark.parametrize("lookahead", [2, 3])
+def test_the_plan_is_the_brute_force_optimum_on_random_maps(lookahead: int) -> None:
+    cfg = FootstepPlannerConfig(
+        step_range_m=(-0.06, 0.2),
+        resolution_m=0.02,
+        lateral_limit_m=0.02,
+        lateral_resolution_m=0.01 if lookahead == 2 else 0.02,
+        lookahead_steps_per_foot=lookahead,
+        lateral_weight=3.0,
+        max_lag_m=0.15,
+    )
+    planner = FootstepPlanner(cfg)
+    rng = np.random.default_rng(12)
+    n_feasible = n_blocked = 0
+    for _ in range(8 if lookahead == 2 else 4):
+        front, hind = random_map(rng), random_map(rng)
+        feet = np.column_stack([rng.uniform(-0.3, 0.0, 4), LINES])
+        nominal = rng.uniform(0.06, 0.16, size=(cfg.n_steps, 2))
+        plan = planner.plan(feet, "FL+RR", nominal, front, hind, foot_line_y_m=LINES)
+        assert_planned_steppable(plan, front, hind)
+        costs = []
+        for leg in range(4):
+            ks = [k for k, legs in enumerate(plan.swing_legs) if leg in legs]
+            side = plan.swing_legs[ks[0]].index(leg)
+            fmap = front if leg < 2 else hind
+            best = brute_force(cfg, fmap, feet[leg], LINES[leg], nominal[ks, side])
+            assert plan.foot_feasible[leg] == math.isfinite(best), leg
+            if math.isfinite(best):
+                costs.append(best)
+                got = cfg.step_weight * np.sum(
+                    (plan.step_lengths_m[ks, side] - nominal[ks, side]) ** 2
+                ) + cfg.lateral_weight * np.sum(plan.lateral_offsets_m[ks, side] ** 2)
+                assert got == pytest.approx(best, rel=1e-9, abs=1e-15), leg
+                assert plan.planned[ks, side].all()
+            else:
+                assert plan.foot_blocked[leg] in ("gap", "range")
+        n_feasible += int(plan.feasible)
+        n_blocked += int(not plan.feasible)
+        if plan.feasible:
+            assert plan.cost == pytest.approx(sum(costs), rel=1e-9, abs=1e-15)
+    assert n_feasible and n_blocked  # both kinds of answer occurred
+
+
+# ------------------------------------------------------------------ look-ahead
+def test_look_ahead_prepares_for_a_gap_the_greedy_step_could_not_cross() -> None:
+    """x ≤ 0 | stone 0.10–0.20 | gap | x ≥ 0.37. The greedy foothold (nearest the nominal
+    0.15) leaves 0.22 m to cross, more than the largest step: the planner lands near the
+    stone's front edge instead and crosses with the next step."""
+    fmap = strips((-1.0, 0.0), (0.10, 0.20), (0.37, 3.0))
+    greedy = fmap.nearest_steppable(np.array([0.15, Y]), 0.2)
+    assert greedy.found and greedy.xy_world[0] == pytest.approx(0.155, abs=0.006)
+    ahead = np.arange(0.21, greedy.xy_world[0] + 0.2 + 1e-9, 0.001)
+    assert not fmap.is_steppable(np.stack([ahead, np.full_like(ahead, Y)], -1)).any()
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    assert plan.feasible
+    first, second = plan.footholds_by_leg()[:, 0, 0], plan.footholds_by_leg()[:, 1, 0]
+    assert np.all((first >= 0.17 - 1e-9) & (first <= 0.20))
+    assert np.all(second >= 0.37)
+    assert_planned_steppable(plan, fmap, fmap)
+
+
+# ---------------------------------------------------------------- infeasibility
+def test_a_gap_wider_than_the_largest_step_is_infeasible_with_a_reason() -> None:
+    fmap = strips((-1.0, 0.05), (0.40, 3.0))
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    assert not plan.feasible and plan.blocked == "gap"
+    assert plan.foot_blocked == ("gap",) * 4 and not plan.foot_feasible.any()
+    assert "gap wider than the largest step 0.2 m" in plan.reason
+    assert all(name in plan.reason for name in ("FR", "FL", "RR", "RL"))
+    np.testing.assert_allclose(plan.foot_frontier_x_m, 0.05, atol=RES)
+    assert_planned_steppable(plan, fmap, fmap)  # what it did plan lands on the mask
+    held = ~plan.planned
+    assert held.any() and np.all(plan.step_lengths_m[held] == 0.0)
+    # the same gap is crossable with a longer largest step
+    wide = FootstepPlanner(FootstepPlannerConfig(step_range_m=(-0.2, 0.4)))
+    assert wide.plan(FEET0, "FL+RR", 0.15, fmap).feasible
+
+
+def test_unseen_footholds_are_reported_unknown_not_gap() -> None:
+    unseen = rect_map([(-1.0, 0.05, -0.5, 0.5), (0.4, 3.0, -0.5, 0.5)], ((0.05, 0.4, -0.5, 0.5),))
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, unseen)
+    assert not plan.feasible and plan.blocked == "unknown"
+    assert "not all known to the map" in plan.reason
+    short = rect_map([(-1.0, 0.05, -0.5, 0.5)], x_range=(-1.0, 0.2))  # the map ends
+    assert FootstepPlanner().plan(FEET0, "FL+RR", 0.15, short).foot_blocked == ("unknown",) * 4
+
+
+def test_nominal_steps_beyond_the_range_are_reported() -> None:
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.4, strips((-1.0, 3.0)))
+    assert not plan.feasible and plan.blocked == "range"
+    assert "nominal outruns the step range" in plan.reason
+
+
+def test_hind_legs_use_the_hind_map() -> None:
+    open_map = strips((-1.0, 3.0))
+    walled = strips((-1.0, 0.05), (0.5, 3.0))
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, open_map, walled)
+    np.testing.assert_array_equal(plan.foot_feasible, [True, True, False, False])
+    assert plan.reason.startswith("RR") and "RL" in plan.reason and "FR" not in plan.reason
+    same = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, walled)  # hind_map defaults
+    assert not same.foot_feasible.any()
+
+
+# -------------------------------------------------------------------- lateral
+def test_lateral_adjustment_onto_a_stone_off_the_foot_line() -> None:
+    """The stone at 0.1–0.3 is steppable only 2 cm (or more) outside each foot line: each
+    foot lands on it with the smallest lateral offset that reaches it (cells are
+    half-open, so that is 2 cm on the left and 3 cm on the right)."""
+    stone = [(0.1, 0.3, Y + 0.02, 0.5), (0.1, 0.3, -0.5, -Y - 0.02)]
+    fmap = rect_map([(-1.0, 0.02, -0.5, 0.5), *stone, (0.45, 3.0, -0.5, 0.5)])
+    planner = FootstepPlanner()
+    plan = planner.plan(FEET0, "FL+RR", 0.15, fmap, foot_line_y_m=LINES)
+    assert plan.feasible
+    by_leg = plan.footholds_by_leg()
+    delta = planner.config.lateral_resolution_m
+    for leg, sign in ((0, -1.0), (1, 1.0), (2, -1.0), (3, 1.0)):
+        x, y = by_leg[leg, 0]
+        assert 0.1 <= x <= 0.3
+        offset = sign * (y - LINES[leg])  # outward positive
+        assert 0.02 - 1e-9 <= offset <= 0.03 + 1e-9
+        assert fmap.is_steppable([x, y]) and not fmap.is_steppable([x, y - sign * delta])
+    assert_planned_steppable(plan, fmap, fmap)
+    narrow = planner.with_config(lateral_limit_m=0.01)
+    assert narrow.plan(FEET0, "FL+RR", 0.15, fmap, foot_line_y_m=LINES).blocked == "gap"
+
+
+# ----------------------------------------------------------------------- walks
+class Walk(NamedTuple):
+    reached: bool
+    touchdowns: list[np.ndarray]  # (2,) world xy of each executed touchdown
+    steps: list[np.ndarray]  # (2,) (left, right) step lengths executed
+    last: FootstepPlan
+
+
+def walk(terrain: Terrain, planner: FootstepPlanner, nominal: float = 0.15) -> Walk:
+    """Feet from the nominal stance, the planner fed its own footholds step after step
+    with one oracle map (front and hind), until every foot is on the goal platform or
+    the plan is infeasible."""
+    x0, x1, _, _ = terrain.bounds_xy()
+    g = GridGeometry.around((0.5 * (x0 + x1), 0.0), (x1 - x0 + 0.4, 1.2), 0.0125)
+    fmap = oracle_foothold_map(terrain, g, margin_m=0.05)
+    feet = np.array([[0.183, -Y], [0.183, Y], [-0.183, -Y], [-0.183, Y]])
+    swing = "FL+RR"
+    touchdowns: list[np.ndarray] = []
+    steps: list[np.ndarray] = []
+    plan = None
+    for _ in range(200):
+        if np.all(feet[:, 0] >= terrain.goal_x + 0.05):
+            assert plan is not None
+            return Walk(True, touchdowns, steps, plan)
+        plan = planner.plan(feet, swing, nominal, fmap, fmap, foot_line_y_m=LINES)
+        if not plan.feasible:
+            return Walk(False, touchdowns, steps, plan)
+        for side, leg in enumerate(plan.next_legs):
+            feet[leg] = plan.next_targets_world[side]
+            touchdowns.append(feet[leg].copy())
+        steps.append(plan.l0.copy())
+        swing = "FR+RL" if swing == "FL+RR" else "FL+RR"
+    raise AssertionError("the walk neither reached the goal nor stopped")
+
+
+def assert_touchdowns_keep_the_margin(
+    terrain: Terrain, w: Walk, cfg: FootstepPlannerConfig
+) -> None:
+    if not w.touchdowns:
+        return
+    pts = np.array(w.touchdowns)
+    # a cell is steppable when its centre keeps 5 cm: any point of it keeps 5 cm − h/√2
+    assert terrain.is_steppable(pts, margin_m=0.05 - 0.0125 / math.sqrt(2) - 1e-9).all()
+    s = np.array(w.steps)
+    assert s.min() >= cfg.step_range_m[0] - 1e-9 and s.max() <= cfg.step_range_m[1] + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("seed", "gaps", "step_max"),
+    [(0, (0.07, 0.18), 0.3), (1, (0.07, 0.18), 0.3), (2, (0.05, 0.09), 0.2)],
+)
+def test_a_walk_crosses_a_crossable_aligned_course(
+    seed: int, gaps: tuple[float, float], step_max: float
+) -> None:
+    terrain = make_terrain(
+        TerrainConfig(kind="aligned", seed=seed, gap_min_m=gaps[0], gap_max_m=gaps[1])
+    )
+    cfg = FootstepPlannerConfig(step_range_m=(-0.2, step_max))
+    oracle = course_feasibility(terrain, max_swing_m=step_max)
+    assert oracle.crossable and oracle.required_swing_m < step_max - 0.015
+    w = walk(terrain, FootstepPlanner(cfg))
+    assert w.reached, w.last.reason
+    assert_touchdowns_keep_the_margin(terrain, w, cfg)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_on_default_gaps_the_paper_range_stops_where_the_feasibility_oracle_says(
+    seed: int,
+) -> None:
+    terrain = make_terrain(TerrainConfig(kind="aligned", seed=seed))
+    oracle = course_feasibility(terrain, max_swing_m=0.2)
+    assert not oracle.crossable and oracle.required_swing_m > 0.22
+    cfg = FootstepPlannerConfig()  # the paper's grid: steps up to 0.2 m
+    w = walk(terrain, FootstepPlanner(cfg))
+    assert not w.reached and w.last.blocked == "gap"
+    assert_touchdowns_keep_the_margin(terrain, w, cfg)
+    # the first blocked leg is a front leg stuck at the oracle's first too-long swing
+    leg = int(np.flatnonzero(~w.last.foot_feasible)[0])
+    assert leg in (0, 1)
+    line = oracle.line(("FR", "FL")[leg])
+    assert line.blocking_swing_x_m is not None
+    lift_off, touchdown = line.blocking_swing_x_m
+    assert w.last.foot_frontier_x_m[leg] == pytest.approx(lift_off, abs=0.0125 + 0.005)
+    assert touchdown - lift_off > cfg.step_range_m[1]
+
+
+def test_a_random_course_needs_lateral_adjustment_and_gets_it() -> None:
+    terrain = make_terrain(TerrainConfig(kind="random", seed=0))
+    assert not course_feasibility(terrain, max_swing_m=0.3, lateral_tolerance_m=0.03).crossable
+    oracle = course_feasibility(terrain, max_swing_m=0.3, lateral_tolerance_m=0.06)
+    assert oracle.crossable and oracle.required_swing_m < 0.285
+    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.3))
+    w = walk(terrain, FootstepPlanner(cfg))
+    assert w.reached, w.last.reason
+    assert_touchdowns_keep_the_margin(terrain, w, cfg)
+    lateral = np.abs(np.array(w.touchdowns)[:, 1]) - Y
+    assert np.abs(lateral).max() > 0.03
+    assert np.abs(lateral).max() <= cfg.lateral_limit_m + 1e-9
+    narrow = walk(terrain, FootstepPlanner(dataclasses.replace(cfg, lateral_limit_m=0.03)))
+    assert not narrow.reached and narrow.last.blocked == "gap"
+
+
+def test_a_staggered_course_is_crossed_with_different_left_and_right_steps() -> None:
+    terrain = make_terrain(TerrainConfig(kind="staggered", seed=5))
+    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.3))
+    assert course_feasibility(terrain, max_swing_m=0.285).crossable
+    w = walk(terrain, FootstepPlanner(cfg))
+    assert w.reached, w.last.reason
+    assert_touchdowns_keep_the_margin(terrain, w, cfg)
+    s = np.array(w.steps)
+    assert np.abs(s[:, 0] - s[:, 1]).max() > 0.02
+
+
+# ---------------------------------------------------------------- interfaces
+def test_the_plan_queries_the_library_without_clamping() -> None:
+    library = GaitLibrary.load()
+    planner = FootstepPlanner(FootstepPlannerConfig.from_library(library))
+    assert planner.config.step_range_m == (library.grid.values_m[0], library.grid.values_m[-1])
+    fmap = strips((-1.0, 0.12), (0.21, 3.0))
+    for swing in ("FL+RR", "FR+RL"):
+        plan = planner.plan(FEET0, swing, 0.15, fmap)
+        q = library.query(plan.l0, plan.l1, first_swing=plan.first_swing)
+        assert not q.clamped
+        np.testing.assert_allclose(q.gait.steps[:2], [plan.l0, plan.l1], atol=1e-12)
+
+
+def test_the_config_takes_its_range_from_the_grid() -> None:
+    grid = LibraryGrid((-0.2, -0.1, 0.0, 0.1, 0.2, 0.3))
+    cfg = FootstepPlannerConfig.from_grid(grid, lateral_limit_m=0.05)
+    assert cfg.step_range_m == (-0.2, 0.3) and cfg.lateral_limit_m == 0.05
+    assert FootstepPlannerConfig().step_range_m == (-0.2, 0.2)  # the default grid's
+    with pytest.raises(ConfigError, match="unknown"):
+        FootstepPlannerConfig.from_grid(grid, lateral=0.05)
+    with pytest.raises(ConfigError):
+        FootstepPlannerConfig.from_grid((-0.2, 0.2))  # type: ignore[arg-type]
+
+
+def test_the_plan_is_frozen_and_deterministic() -> None:
+    fmap = strips((-1.0, 0.12), (0.21, 3.0))
+    a = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    b = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    np.testing.assert_array_equal(a.targets_world, b.targets_world)
+    assert a.cost == b.cost
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.feasible = False  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        a.targets_world[0, 0, 0] = 1.0
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"step_range_m": (0.2, -0.2)},
+        {"step_range_m": (-0.2, 0.5)},
+        {"step_range_m": (-0.2, 0.0)},
+        {"step_range_m": (math.nan, 0.2)},
+        {"step_range_m": 0.2},
+        {"lateral_limit_m": -0.01},
+        {"resolution_m": 0.0},
+        {"resolution_m": 0.0002},
+        {"lateral_resolution_m": math.nan},
+        {"lookahead_steps_per_foot": 1},
+        {"lookahead_steps_per_foot": 2.0},
+        {"step_weight": 0.0},
+        {"lateral_weight": -1.0},
+        {"max_lag_m": -0.1},
+    ],
+)
+def test_bad_config_is_refused(change: dict[str, object]) -> None:
+    with pytest.raises(ConfigError):
+        FootstepPlannerConfig(**change)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("feet", "kwargs", "error"),
+    [
+        (np.where(np.eye(4, 2) > 0, np.nan, FEET0), {}, SensorError),
+        (np.full((4, 2), np.inf), {}, SensorError),
+        (FEET0[:3], {}, SensorError),
+        (FEET0.ravel(), {}, SensorError),
+        ("feet", {}, SensorError),
+        (FEET0, {"first_swing": "FL+FR"}, ConfigError),
+        (FEET0, {"nominal_steps_m": np.full((5, 2), 0.1)}, ConfigError),
+        (FEET0, {"nominal_steps_m": math.nan}, ConfigError),
+        (FEET0, {"nominal_steps_m": 0.6}, ConfigError),
+        (FEET0, {"front_map": np.zeros((10, 10))}, ConfigError),
+        (FEET0, {"foot_line_y_m": [0.1, 0.2]}, SensorError),
+        (FEET0, {"foot_line_y_m": [0.1, math.nan, 0.1, 0.1]}, SensorError),
+    ],
+)
+def test_bad_inputs_raise_clear_errors(
+    feet: object, kwargs: dict[str, object], error: type[StepstoneError]
+) -> None:
+    args: dict[str, object] = {
+        "first_swing": "FL+RR",
+        "nominal_steps_m": 0.15,
+        "front_map": strips((-1.0, 3.0)),
+    }
+    args.update(kwargs)
+    with pytest.raises(error):
+        FootstepPlanner().plan(feet, **args)  # type: ignore[arg-type]
+    assert issubclass(error, StepstoneError)
+
+
+def test_feet_given_in_3d_use_their_xy() -> None:
+    feet3 = np.column_stack([FEET0, np.full(4, 0.02)])
+    fmap = strips((-1.0, 0.12), (0.21, 3.0))
+    a = FootstepPlanner().plan(feet3, "FL+RR", 0.15, fmap)
+    b = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    np.testing.assert_array_equal(a.targets_world, b.targets_world)
