@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
+import numpy as np
+import pytest
+
+from stepstone.errors import ConfigError, SensorError
+from stepstone.experiments.perception_run import PerceivingStand, PerceptionRunSpec, run_perception
 from stepstone.perception.pipeline import PerceptionPipeline, optical_to_mujoco_camera
 from stepstone.perception.points import BasePose
 from stepstone.sim.depth_camera import DepthCamera, DepthCameraConfig
-from stepstone.sim.depth_noise import DepthNoiseConfig
+from stepstone.sim.depth_noise import DepthNoiseConfig, DepthNoiseModel
 from stepstone.sim.world import World
 from stepstone.terrain import TerrainConfig, make_terrain
 
@@ -48,3 +53,35 @@ def test_a_rendered_frame_lands_on_the_true_stone_tops() -> None:
     assert inside.sum() > 20 and in_gap.sum() > 50
     assert footholds.is_steppable(xy[inside]).mean() > 0.9
     assert not footholds.is_steppable(xy[in_gap]).any()
+
+
+def test_the_perception_run_maps_through_the_run_loop(tmp_path: Path) -> None:
+    # Ray cast, small images: the loop hands 30 Hz frames to the controller's pipeline.
+    camera = DepthCameraConfig(backend="raycast", width=212, height=120)
+    spec = PerceptionRunSpec(
+        TerrainConfig(kind="aligned", seed=2),
+        camera=camera,
+        duration_s=0.3,
+        pose_oracle=True,
+        control_dt_s=0.004,
+    )
+    figures = run_perception(spec, tmp_path)
+    assert figures["frames"] == 9  # captured at 0, 1/30, ... 8/30 s; seen until 0.296 s
+    assert figures["known_cells"] > 5000
+    assert figures["mask_iou_vs_truth"] > 0.3  # measured 0.41 (2 ms steps: 0.40)
+    assert figures["camera_backend_render"] == 0.0
+    for name in ("depth.png", "map.png", "perception.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    with pytest.raises(ConfigError, match="control_dt_s"):
+        PerceptionRunSpec(control_dt_s=0.0)
+
+
+def test_the_perceiving_controller_needs_the_oracle_world() -> None:
+    world = World(make_terrain(TerrainConfig(kind="flat", seed=0)))
+    controller = PerceivingStand(PerceptionPipeline(world.model, _noise_model(world)))
+    with pytest.raises(SensorError, match="oracle"):
+        controller.reset(world.reset())
+
+
+def _noise_model(world: World) -> DepthNoiseModel:
+    return DepthCamera(world, DepthCameraConfig(backend="raycast", width=16, height=12)).noise_model

@@ -76,6 +76,7 @@ def test_intrinsics_follow_fovy_and_aspect() -> None:
 
 def test_render_and_raycast_agree(pair: tuple[DepthImage, DepthImage]) -> None:
     rendered, cast = pair
+    assert rendered.T_world_camera is not None and cast.T_world_camera is not None
     np.testing.assert_allclose(rendered.T_world_camera, cast.T_world_camera, atol=1e-12)
     assert (rendered.valid == cast.valid).mean() >= 0.99
     both = rendered.valid & cast.valid
@@ -137,6 +138,7 @@ def test_exact_depth_on_analytic_plane(flat_world: World, backend: str, tol_m: f
     R_bc = np.array([[0, -1, 0], [-s, 0, -c], [c, 0, -s]], dtype=float).T
     R_wc = R_wb.as_matrix() @ R_bc
     p_wc = p_wb + R_wb.apply(mjcf.CAMERA_POS_BODY_M)
+    assert image.T_world_camera is not None
     np.testing.assert_allclose(image.T_world_camera[:3, :3], R_wc, atol=1e-12)
     np.testing.assert_allclose(image.T_world_camera[:3, 3], p_wc, atol=1e-12)
     # Plane z = 0: pixel ray r (z = 1 in C) meets it at depth t = -p_z / (R r)_z.
@@ -194,6 +196,7 @@ def step_and_poll(
         image = camera.poll()
         if image is not None:
             out.append((world.t_s, image))
+            assert image.T_world_camera is not None
             np.testing.assert_allclose(image.T_world_camera[:3, 3], p_cam[image.t_s], atol=1e-9)
         world.step(np.zeros(12))  # the unpowered robot sags: the camera moves
     return out

@@ -25,11 +25,11 @@ from stepstone.trajopt.replay import (
     ReplayConfig,
     ReplayResult,
     ReplayTolerance,
-    _Reference,
     mujoco_state,
     replay_gait,
     stance_intervals,
 )
+from stepstone.trajopt.replay_reference import GaitReference
 from tests.trajopt.conftest import SolvedGaits
 
 SAMPLE = ("in_place", "stepping", "neighbour")
@@ -87,7 +87,7 @@ def test_ground_and_foot_height_match_the_nlp(solved: SolvedGaits) -> None:
 
 def test_reference_interpolation(solved: SolvedGaits) -> None:
     phases, _ = solved.nlp.trajectory(solved["stepping"].x)
-    ref = _Reference(phases)
+    ref = GaitReference(phases)
     for ph in phases[1:3]:
         for k in range(len(ph.t_s) - 1):
             q, dq, tau = ref(float(ph.t_s[k]))  # a node: exactly its values

@@ -1,9 +1,13 @@
 """See a course: the A1 stands on the start platform and maps the stones ahead.
 
-The depth camera runs at its rate (30 Hz), each image is fused into the elevation map
-with the *estimated* base pose (the InEKF on the A1's own sensors) or, with
-``pose_oracle``, the true one; the map is segmented into footholds.  Written: the last
-depth image (``depth.png``) and the map with its steppable mask and the robot's feet
+A trial of the ordinary run loop (:func:`~stepstone.sim.loop.run_trial`) on a world with
+the depth camera (``WorldConfig.camera``): the camera runs at its own rate (30 Hz) and
+each image reaches the controller in ``readings.depth``.  The controller
+(:class:`PerceivingStand`) holds the nominal stance and fuses each image into the
+elevation map (:class:`~stepstone.perception.pipeline.PerceptionPipeline`) with the
+*estimated* base pose (the InEKF on the A1's own sensors, updated every control step) or,
+with ``pose_oracle``, the true one; the map is segmented into footholds.  Written: the
+last depth image (``depth.png``) and the map with its steppable mask and the robot's feet
 (``map.png``, like panel B of the paper's staggered-terrain figure), plus ``perception.json``
 with the mask's agreement with the terrain's ground truth.
 """
@@ -21,25 +25,79 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from stepstone.control.standing import StandingController
-from stepstone.errors import check_range
+from stepstone.errors import SensorError, check_range
 from stepstone.estimation.base_estimator import BaseStateEstimator
 from stepstone.perception.pipeline import PerceptionPipeline
 from stepstone.perception.plot import plot_foothold_map
 from stepstone.perception.points import BasePose
-from stepstone.sim.depth_camera import DepthCamera, DepthCameraConfig, DepthImage
+from stepstone.sim.depth_config import DepthCameraConfig
+from stepstone.sim.depth_image import DepthImage
+from stepstone.sim.loop import RunConfig, run_trial
+from stepstone.sim.types import FloatArray, SensorReadings
 from stepstone.sim.world import World, WorldConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
 
 @dataclass(frozen=True)
 class PerceptionRunSpec:
+    """One perception run.
+
+    camera: the depth camera (rate, resolution, noise, latency, backend, seed).
+    duration_s: simulated seconds of standing and looking. Allowed [0.05, 60].
+    pose_oracle: map with the true base pose instead of the InEKF's.
+    control_dt_s: the controller's period (the run loop's default, 2 ms; a whole multiple
+        of the 1 ms physics step, at most the camera's period).
+    """
+
     terrain: TerrainConfig = field(default_factory=lambda: TerrainConfig(kind="staggered"))
     camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
     duration_s: float = 1.0
     pose_oracle: bool = False
+    control_dt_s: float = RunConfig.control_dt_s
 
     def __post_init__(self) -> None:
         check_range("duration_s", self.duration_s, 0.05, 60.0)
+        RunConfig(duration_s=self.duration_s, control_dt_s=self.control_dt_s)  # validates
+
+    def run_config(self) -> RunConfig:
+        return RunConfig(duration_s=self.duration_s, control_dt_s=self.control_dt_s, record=False)
+
+
+class PerceivingStand:
+    """Stands (:class:`StandingController`) and maps what the camera sees.
+
+    Every control step updates the InEKF with the readings; each ``readings.depth`` is
+    fused into ``pipeline``'s map with the estimated pose, or the true one
+    (``pose_oracle``).  Needs an oracle world: the InEKF starts at the true spawn pose.
+    """
+
+    def __init__(self, pipeline: PerceptionPipeline, pose_oracle: bool = False) -> None:
+        self.pipeline = pipeline
+        self.pose_oracle = pose_oracle
+        self.stand = StandingController()
+        self.estimator = BaseStateEstimator()
+        self.last_image: DepthImage | None = None
+        self.n_frames = 0
+
+    def reset(self, readings: SensorReadings) -> None:
+        if readings.oracle is None:
+            raise SensorError("PerceivingStand needs WorldConfig(oracle=True) (initial pose)")
+        self.stand.reset(readings)
+        self.estimator.reset(readings.oracle.base, readings.t_s)
+        self.last_image, self.n_frames = None, 0
+
+    def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
+        estimate = self.estimator.update(readings)
+        image = readings.depth
+        if image is not None:
+            if self.pose_oracle:
+                assert readings.oracle is not None  # checked in reset
+                pose = BasePose.from_ground_truth(readings.oracle.base)
+            else:
+                pose = BasePose.from_estimate(estimate)
+            self.pipeline.integrate(image, pose)
+            self.last_image, self.n_frames = image, self.n_frames + 1
+        return self.stand.step(t_s, readings)
 
 
 def _save_depth_png(image: DepthImage, path: Path) -> None:
@@ -60,41 +118,23 @@ def run_perception(spec: PerceptionRunSpec, out_dir: str | Path) -> dict[str, fl
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     terrain = make_terrain(spec.terrain)
-    world = World(terrain, WorldConfig(oracle=True))
-    readings = world.reset()
-    controller = StandingController()
-    controller.reset(readings)
-    estimator = BaseStateEstimator()
-    assert readings.oracle is not None
-    estimator.reset(readings.oracle.base, readings.t_s)
-    with DepthCamera(world, spec.camera) as camera:
-        pipeline = PerceptionPipeline(world.model, camera.noise_model)
-        last: DepthImage | None = None
-        n_frames = 0
-        for _ in range(round(spec.duration_s / 0.002)):
-            readings = world.step(controller.step(readings.t_s, readings), n_substeps=2)
-            estimate = estimator.update(readings)
-            image = camera.poll()
-            if image is None:
-                continue
-            assert readings.oracle is not None
-            pose = (
-                BasePose.from_ground_truth(readings.oracle.base)
-                if spec.pose_oracle
-                else BasePose.from_estimate(estimate)
-            )
-            pipeline.integrate(image, pose)
-            last, n_frames = image, n_frames + 1
+    with World(terrain, WorldConfig(oracle=True, camera=spec.camera)) as world:
+        assert world.camera is not None
+        backend = world.camera.backend
+        pipeline = PerceptionPipeline(world.model, world.camera.noise_model)
+        controller = PerceivingStand(pipeline, spec.pose_oracle)
+        run_trial(world, controller, spec.run_config())
+        end = world.ground_truth()  # the state at the end of the trial
+    last, n_frames = controller.last_image, controller.n_frames
     footholds = pipeline.footholds(ground_height_m=0.0)
     snap = pipeline.map.snapshot()
-    assert readings.oracle is not None
-    feet = readings.oracle.p_feet_world[:, :2]
+    feet = end.p_feet_world[:, :2]
     plot_foothold_map(
         snap,
         footholds,
         out / "map.png",
         foothold_xy=feet,
-        robot_xy=readings.oracle.base.p_world[:2],
+        robot_xy=end.base.p_world[:2],
         title=f"{spec.terrain.kind} seed {spec.terrain.seed}: elevation map, steppable mask, feet",
     )
     if last is not None:
@@ -107,7 +147,7 @@ def run_perception(spec: PerceptionRunSpec, out_dir: str | Path) -> dict[str, fl
         "frames": float(n_frames),
         "known_cells": float(xy.shape[0]),
         "mask_iou_vs_truth": float(np.count_nonzero(truth & mask)) / union if union else 0.0,
-        "camera_backend_render": float(camera.backend == "render"),
+        "camera_backend_render": float(backend == "render"),
     }
     (out / "perception.json").write_text(json.dumps(figures, indent=2))
     return figures

@@ -17,6 +17,11 @@ The image shows the robot's configuration ``qpos`` at ``world.t_s`` exactly: the
 recomputes kinematics on a private ``MjData`` (after ``mj_step`` MuJoCo's own poses lag
 ``qpos`` by one step) and never writes to ``world.data``.  ``DepthImage.T_world_camera``
 and ``robot_mask`` are ground truth: perception must not use them except as an oracle.
+
+In a trial the camera is the world's (``WorldConfig(camera=DepthCameraConfig(...))``,
+``World.camera``) and the run loop polls it once per control step, handing each image to
+the controller in ``SensorReadings.depth`` (:mod:`stepstone.sim.stepping`); a camera of
+one's own (``DepthCamera(world, config)``) serves scripted scenes and benchmarks.
 """
 
 from __future__ import annotations
@@ -138,8 +143,12 @@ class DepthCamera:
         )
 
     # --- schedule --------------------------------------------------------------------
-    def reset(self) -> None:
-        """Forget the schedule and the images in flight (e.g. after ``World.reset``)."""
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Forget the schedule and the images in flight (e.g. after ``World.reset``);
+        ``rng``, if given, becomes the noise generator (a fresh seeded one replays the
+        same noise)."""
+        if rng is not None:
+            self.rng = rng
         self._t0: float | None = None
         self._next_due_s = -math.inf
         self._last_poll_s = -math.inf
@@ -152,7 +161,7 @@ class DepthCamera:
 
     def poll(self) -> DepthImage | None:
         """Call once per control step: captures when due, and returns the newest image
-        whose latency has elapsed (captured at ``t - latency_s``, or up to one physics step
+        whose latency has elapsed (captured at ``t - latency_s``, or up to one polling period
         later), or None.  Older ready images are dropped (counted in ``dropped_frames``).
         Sim time going backwards resets the schedule."""
         t = self.world.t_s

@@ -15,6 +15,7 @@ imports :class:`DepthImage` for ``SensorReadings.depth``.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -75,12 +76,14 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 class DepthImage:
     """One depth image.  ``depth_m`` (H, W) z-depth, NaN where invalid; ``valid`` its
     finite pixels; ``t_s`` capture time; ``T_world_camera`` the 4 x 4 pose of frame C at
-    capture and ``robot_mask`` (or None) the pixels seeing the robot: both ground truth."""
+    capture and ``robot_mask`` (or None) the pixels seeing the robot: both ground truth,
+    so both are None in the ``SensorReadings.depth`` of a run without the oracle
+    (:meth:`without_ground_truth`)."""
 
     depth_m: FloatArray
     t_s: float
     intrinsics: CameraIntrinsics
-    T_world_camera: FloatArray
+    T_world_camera: FloatArray | None
     valid: BoolArray
     robot_mask: BoolArray | None = None
 
@@ -94,19 +97,28 @@ class DepthImage:
             )
         if not np.array_equal(valid, np.isfinite(depth)) or (depth[valid] <= 0.0).any():
             raise SensorError("valid must be exactly the finite pixels of depth_m, all > 0 m")
-        T = np.asarray(self.T_world_camera, dtype=np.float64)
-        if T.shape != (4, 4) or not np.isfinite(T).all():
-            raise SensorError(f"T_world_camera must be a finite 4x4 matrix, got {T.shape}")
+        if self.T_world_camera is not None:
+            T = np.asarray(self.T_world_camera, dtype=np.float64)
+            if T.shape != (4, 4) or not np.isfinite(T).all():
+                raise SensorError(f"T_world_camera must be a finite 4x4 matrix, got {T.shape}")
+            object.__setattr__(self, "T_world_camera", _readonly(T))
         if not math.isfinite(self.t_s):
             raise SensorError(f"t_s must be finite, got {self.t_s}")
         object.__setattr__(self, "depth_m", _readonly(depth))
         object.__setattr__(self, "valid", _readonly(valid))
-        object.__setattr__(self, "T_world_camera", _readonly(T))
         if self.robot_mask is not None:
             mask = np.asarray(self.robot_mask, dtype=bool)
             if mask.shape != shape:
                 raise SensorError(f"robot_mask must be {shape}, got {mask.shape}")
             object.__setattr__(self, "robot_mask", _readonly(mask))
+
+    def without_ground_truth(self) -> DepthImage:
+        """This image as the robot senses it: the same (read-only, shared) pixels, no
+        ``T_world_camera``, no ``robot_mask``."""
+        out = copy.copy(self)
+        object.__setattr__(out, "T_world_camera", None)
+        object.__setattr__(out, "robot_mask", None)
+        return out
 
 
 def camera_frame_points(image: DepthImage) -> FloatArray:
@@ -117,8 +129,14 @@ def camera_frame_points(image: DepthImage) -> FloatArray:
     return out
 
 
-def to_world(points_cam: FloatArray, T_world_camera: FloatArray) -> FloatArray:
-    """Points (N, 3) in frame C mapped to the world frame by the 4 x 4 ``T_world_camera``."""
+def to_world(points_cam: FloatArray, T_world_camera: FloatArray | None) -> FloatArray:
+    """Points (N, 3) in frame C mapped to the world frame by the 4 x 4 ``T_world_camera``
+    (a ground-truth pose: None, as in an image without ground truth, raises SensorError)."""
+    if T_world_camera is None:
+        raise SensorError(
+            "no camera pose: the image carries no ground truth (a run without the oracle); "
+            "map it with an estimated pose instead"
+        )
     p = np.asarray(points_cam, dtype=np.float64)
     T = np.asarray(T_world_camera, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or T.shape != (4, 4):

@@ -1,26 +1,29 @@
-"""The run loop: a controller drives the world at its own rate until the trial ends."""
+"""The run loop: a controller drives the world at its own rate until the trial ends.
+
+:func:`run_trial` resets the world, then steps it with the controller's torques
+(:func:`stepstone.sim.stepping.drive`: the timing, and the depth camera's schedule)
+while :class:`~stepstone.sim.scoring.TrialMonitor` scores it on ground truth and a
+:class:`~stepstone.sim.log.TrialLog` records it.  The controller sees only
+:class:`~stepstone.sim.types.SensorReadings`: IMU, encoders, contact switches, and — when
+the world has a camera (``WorldConfig(camera=DepthCameraConfig(...))``) — each new depth
+image in ``readings.depth`` at the step it arrives (None at the others).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import check_range
 from stepstone.sim.log import TrialLog
 from stepstone.sim.scoring import ScoringConfig, TrialMonitor
+from stepstone.sim.stepping import Controller, check_camera_rate, control_substeps, drive
 from stepstone.sim.types import FloatArray, Outcome, OutcomeKind, SensorReadings
 from stepstone.sim.world import World
 
-
-class Controller(Protocol):
-    """What the run loop drives.  Torques are joint torques in N m, in JOINT_NAMES order."""
-
-    def reset(self, readings: SensorReadings) -> None: ...
-
-    def step(self, t_s: float, readings: SensorReadings) -> FloatArray: ...
+__all__ = ["Controller", "RunConfig", "StepHook", "TrialResult", "run_trial"]
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,8 @@ class RunConfig:
     """How long and how fast to run.
 
     duration_s: time limit; reaching it without success or failure is a timeout.
-    control_dt_s: controller period (a multiple of the physics step; default 2 ms = 500 Hz).
+    control_dt_s: controller period (a multiple of the physics step; default 2 ms = 500 Hz;
+        at most the period of the world's camera, which is polled once per step).
     record: keep a :class:`TrialLog` (costs a little speed).
     """
 
@@ -60,31 +64,28 @@ def run_trial(
     """Reset ``world`` and ``controller`` and run until the trial ends.
 
     ``on_step`` (e.g. a video recorder, a disturbance) is called after each control step.
+    The world's camera, if any, delivers its images in the readings (module docstring).
     """
     config = config or RunConfig()
-    n_sub = round(config.control_dt_s / world.config.physics_dt_s)
-    if n_sub < 1 or abs(n_sub * world.config.physics_dt_s - config.control_dt_s) > 1e-9:
-        raise ConfigError(
-            f"control_dt_s={config.control_dt_s} must be a whole multiple of "
-            f"physics_dt_s={world.config.physics_dt_s}"
-        )
+    n_sub = control_substeps(config.control_dt_s, world.config.physics_dt_s)
+    check_camera_rate(world, config.control_dt_s)
     readings = world.reset()
-    controller.reset(readings)
     monitor = TrialMonitor(world, config.scoring)
     log = TrialLog() if config.record else None
     t0 = world.t_s
     n_steps = int(np.ceil(config.duration_s / config.control_dt_s - 1e-9))
     ended: tuple[OutcomeKind, str] | None = None
-    for _ in range(n_steps):
-        torques = controller.step(readings.t_s, readings)
-        readings = world.step(torques, n_substeps=n_sub)
+
+    def after_step(readings: SensorReadings, torques: FloatArray) -> bool:
+        nonlocal ended
         truth = readings.oracle or world.ground_truth()
         if log is not None:
             log.append(readings, truth, torques)
         if on_step is not None:
             on_step(world)
         ended = monitor.check(truth)
-        if ended is not None:
-            break
+        return ended is not None
+
+    drive(world, controller, readings, n_steps, n_sub, after_step)
     kind, reason = ended or (OutcomeKind.TIMEOUT, "time limit reached")
     return TrialResult(monitor.outcome(kind, reason, world.t_s - t0), log)

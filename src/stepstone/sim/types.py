@@ -15,6 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import SensorError
+from stepstone.geometry import euler_zyx_from_matrix
+from stepstone.sim.depth_image import DepthImage
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -53,11 +55,7 @@ class BaseState:
 
     def roll_pitch_yaw(self) -> tuple[float, float, float]:
         """ZYX Euler angles (roll, pitch, yaw) of ``R_world_body``, rad (for scoring, plots)."""
-        (r00, _, _), (r10, _, _), (r20, r21, r22) = self.R_world_body.tolist()
-        roll = math.atan2(r21, r22)
-        pitch = -math.asin(min(1.0, max(-1.0, r20)))
-        yaw = math.atan2(r10, r00)
-        return roll, pitch, yaw
+        return euler_zyx_from_matrix(self.R_world_body)
 
 
 @dataclass(frozen=True)
@@ -83,6 +81,12 @@ class SensorReadings:
     ``accel_body`` is the IMU's specific force (reads about +9.81 m/s^2 along body z
     when standing level).  ``foot_contact`` is the thresholded foot force sensor.
     ``oracle`` is ``None`` unless the run asked for ground truth.
+
+    ``depth`` is the depth camera's newest image, in the readings of the control step at
+    which it is delivered, and ``None`` at every other step and in a world without a
+    camera (``WorldConfig.camera``).  ``depth.t_s`` is its capture time: ``t_s`` less the
+    camera's latency (rounded up to the control step).  Without the oracle the image
+    carries no ground truth (``T_world_camera`` and ``robot_mask`` are None).
     """
 
     t_s: float
@@ -92,6 +96,7 @@ class SensorReadings:
     dq_joints: FloatArray  # (12,) rad/s
     foot_contact: BoolArray  # (4,)
     oracle: GroundTruth | None = None
+    depth: DepthImage | None = None
 
     def __post_init__(self) -> None:
         gyro = _checked("gyro_body", self.gyro_body, (3,))
@@ -109,6 +114,8 @@ class SensorReadings:
         if contact.shape != (4,):
             raise SensorError(f"foot_contact must have shape (4,), got {contact.shape}")
         object.__setattr__(self, "foot_contact", contact)
+        if self.depth is not None and not isinstance(self.depth, DepthImage):
+            raise SensorError(f"depth must be a DepthImage or None, got {type(self.depth)}")
 
 
 class OutcomeKind(StrEnum):

@@ -3,18 +3,27 @@
 ``World.step(torques)`` advances the physics and returns only what a real A1
 measures (:class:`SensorReadings`); ground truth comes from ``World.ground_truth()``
 and reaches a controller only when ``WorldConfig.oracle`` is set.
+
+The forward depth camera is part of the world when ``WorldConfig.camera`` is set
+(``World.camera``, a :class:`~stepstone.sim.depth_camera.DepthCamera`; else None and
+nothing is ever rendered).  It runs on its own schedule in simulated time, so the world
+does not poll it: the run loop does, once per control step, and hands each new image to
+the controller in ``SensorReadings.depth`` (:mod:`stepstone.sim.stepping`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from stepstone.errors import ConfigError, SimulationError, check_range
 from stepstone.robot import a1, mjcf
+from stepstone.sim.depth_camera import DepthCamera
+from stepstone.sim.depth_config import DepthCameraConfig
 from stepstone.sim.types import BaseState, FloatArray, GroundTruth, SensorReadings
 from stepstone.terrain import Terrain
 
@@ -27,18 +36,26 @@ class WorldConfig:
     contact_threshold_n: foot force above which the contact sensor reads True.
     oracle: attach ground truth to every ``SensorReadings`` (for oracle runs).
     spawn_xy_m: where the trunk starts, on the start platform.
+    camera: the forward depth camera (its rate, latency, noise, seed, backend), or None
+        (the default): no camera, no rendering, ``SensorReadings.depth`` always None.
+        Its ``robot_mask`` is ground truth, so it needs ``oracle``.
     """
 
     physics_dt_s: float = 0.001
     contact_threshold_n: float = 5.0
     oracle: bool = False
     spawn_xy_m: tuple[float, float] = (0.0, 0.0)
+    camera: DepthCameraConfig | None = None
 
     def __post_init__(self) -> None:
         check_range("physics_dt_s", self.physics_dt_s, 1e-4, 2e-3)
         check_range("contact_threshold_n", self.contact_threshold_n, 0.0, 100.0)
         if len(self.spawn_xy_m) != 2:
             raise ConfigError(f"spawn_xy_m must be (x, y), got {self.spawn_xy_m!r}")
+        if self.camera is not None and not isinstance(self.camera, DepthCameraConfig):
+            raise ConfigError(f"camera must be a DepthCameraConfig or None, got {self.camera!r}")
+        if self.camera is not None and self.camera.robot_mask and not self.oracle:
+            raise ConfigError("camera.robot_mask is ground truth: allowed only with oracle=True")
 
 
 def build_model(terrain: Terrain, physics_dt_s: float = 0.001) -> mujoco.MjModel:
@@ -48,7 +65,11 @@ def build_model(terrain: Terrain, physics_dt_s: float = 0.001) -> mujoco.MjModel
 
 
 class World:
-    """The A1 on a terrain.  Not thread-safe; one per process or per trial."""
+    """The A1 on a terrain.  Not thread-safe; one per process or per trial.
+
+    ``camera`` is the depth camera of ``config.camera`` (or None); :meth:`close` (or
+    ``with``) frees its OpenGL context early.
+    """
 
     def __init__(self, terrain: Terrain, config: WorldConfig | None = None) -> None:
         self.terrain = terrain
@@ -68,6 +89,8 @@ class World:
         self._gyro, self._acc = slice(gyro, gyro + 3), slice(acc, acc + 3)
         self._qj = slice(7, 7 + a1.N_JOINTS)
         self._dqj = slice(6, 6 + a1.N_JOINTS)
+        cam = self.config.camera
+        self.camera: DepthCamera | None = None if cam is None else DepthCamera(self, cam)
         self.reset()
 
     # --- state -------------------------------------------------------------------
@@ -76,7 +99,12 @@ class World:
         return float(self.data.time)
 
     def reset(self, q_joints: FloatArray | None = None) -> SensorReadings:
-        """Put the A1 at the spawn point, level, feet just touching, at rest."""
+        """Put the A1 at the spawn point, level, feet just touching, at rest.
+
+        The camera, if any, forgets its schedule and images in flight and restarts its
+        noise generator from ``config.camera.seed``: every trial on this world sees the
+        same noise (the next poll captures the first image).
+        """
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         x, y = self.config.spawn_xy_m
@@ -85,7 +113,20 @@ class World:
         d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
         d.qpos[self._qj] = a1.NOMINAL_JOINT_ANGLES_RAD if q_joints is None else q_joints
         mujoco.mj_forward(m, d)
+        if self.camera is not None and self.config.camera is not None:
+            self.camera.reset(rng=np.random.default_rng(self.config.camera.seed))
         return self.readings()
+
+    def close(self) -> None:
+        """Free the depth camera's OpenGL context (it captures no more images after)."""
+        if self.camera is not None:
+            self.camera.close()
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
     def step(self, torques: FloatArray, n_substeps: int = 1) -> SensorReadings:
         """Apply joint torques (N m; MuJoCo clips them to the motor limits) for

@@ -18,6 +18,15 @@ at the step's start.  Reference per phase: q_j^d a cubic Hermite through the nod
 its own, so the velocity jump of the rigid impact at a DS → QS switch (the DS's last node
 holds q̇⁻, the QS's first q̇⁺) stays a jump.  After T the reference is QS0 again.
 
+The loop is the run loop's shared core, :func:`stepstone.sim.stepping.drive` (the same
+controller interface, stepping and timing as :func:`~stepstone.sim.loop.run_trial`), with
+:class:`~stepstone.trajopt.replay_reference.GaitTracker` as the controller at the physics
+rate and a measurement after every step.  Not ``run_trial`` itself: a trial starts from
+``World.reset`` (the spawn pose, at rest) and is scored — a fall, a non-foot contact or
+the goal ends it — while a replay starts from the gait's own post-impact state (with its
+velocities), must run the whole cycle whatever happens, and measures MuJoCo's derived
+quantities at each physics step instead.
+
 Coordinates: the NLP's q = (p_world; ZYX Euler (roll, pitch, yaw), R = Rz Ry Rx; joints
 in MuJoCo's order) and q̇ its time derivative; MuJoCo's free joint has a unit quaternion
 (w, x, y, z), the world linear velocity and the *body* angular velocity ω = E(Θ) Θ̇
@@ -49,16 +58,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import casadi as ca
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError
+from stepstone.geometry import omega_body_from_euler_zyx_rates, quat_wxyz_from_euler_zyx
 from stepstone.robot import a1
+from stepstone.sim.stepping import drive
+from stepstone.sim.types import SensorReadings
 from stepstone.sim.world import World, WorldConfig
 from stepstone.terrain import TerrainConfig, make_terrain
-from stepstone.trajopt.euler import euler_rate_matrix, euler_zyx_to_quat
+from stepstone.trajopt.replay_reference import GaitReference, GaitTracker, check_phases
 from stepstone.trajopt.replay_types import (
     ReplayConfig,
     ReplayPhase,
@@ -71,9 +81,7 @@ __all__ = [
     "ReplayPhase",
     "ReplayResult",
     "ReplayTolerance",
-    "body_rates_from_euler",
     "mujoco_state",
-    "quat_from_euler",
     "replay_gait",
     "stance_intervals",
 ]
@@ -81,23 +89,10 @@ FloatArray = NDArray[np.float64]
 _E_X = np.eye(18)[0]  # the base-x direction of q
 
 
-def quat_from_euler(theta: FloatArray) -> FloatArray:
-    """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ), theta = (φ, θ, ψ) rad
-    (:func:`stepstone.trajopt.euler.euler_zyx_to_quat`, evaluated)."""
-    return np.array(ca.DM(euler_zyx_to_quat(ca.DM(theta)))).ravel()
-
-
-def body_rates_from_euler(theta: FloatArray, dtheta: FloatArray) -> FloatArray:
-    """ω_body = E(Θ) Θ̇ (rad/s) for ZYX Euler angles Θ and their rates
-    (:func:`stepstone.trajopt.euler.euler_rate_matrix`, evaluated)."""
-    E = np.array(ca.DM(euler_rate_matrix(ca.DM(theta))))
-    return np.asarray(E @ np.asarray(dtheta, dtype=np.float64), dtype=np.float64)
-
-
 def mujoco_state(q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(qpos (19,), qvel (18,)) of MuJoCo's A1 for the NLP's (q, q̇) (18,) each."""
-    qpos = np.concatenate([q[0:3], quat_from_euler(q[3:6]), q[6:]])
-    qvel = np.concatenate([dq[0:3], body_rates_from_euler(q[3:6], dq[3:6]), dq[6:]])
+    qpos = np.concatenate([q[0:3], quat_wxyz_from_euler_zyx(q[3:6]), q[6:]])
+    qvel = np.concatenate([dq[0:3], omega_body_from_euler_zyx_rates(q[3:6], dq[3:6]), dq[6:]])
     return qpos, qvel
 
 
@@ -105,56 +100,6 @@ def _rotation_angle(qa: FloatArray, qb: FloatArray) -> float:
     """Angle (rad) of the rotation between two unit quaternions."""
     c = abs(float(np.dot(qa, qb))) / float(np.linalg.norm(qa) * np.linalg.norm(qb))
     return float(2.0 * np.arccos(min(1.0, c)))
-
-
-# --- reference -----------------------------------------------------------------------
-def _check_phases(phases: Sequence[ReplayPhase]) -> None:
-    if len(phases) == 0:
-        raise ConfigError("replay_gait needs at least one phase")
-    t_end = float(phases[0].t_s[0])
-    if abs(t_end) > 1e-9:
-        raise ConfigError(f"the first phase must start at t = 0, not {t_end}")
-    for ph in phases:
-        n = len(ph.t_s)
-        if n < 2 or ph.q.shape != (n, 18) or ph.dq.shape != (n, 18) or ph.tau.shape != (n, 12):
-            raise ConfigError(
-                f"phase {ph.name}: need t_s (N≥2,), q and dq (N, 18), tau (N, 12); got "
-                f"{ph.t_s.shape}, {ph.q.shape}, {ph.dq.shape}, {ph.tau.shape}"
-            )
-        arrays = (ph.t_s, ph.q, ph.dq, ph.tau)
-        if not all(np.isfinite(a).all() for a in arrays) or np.any(np.diff(ph.t_s) <= 0.0):
-            raise ConfigError(f"phase {ph.name}: non-finite values or non-increasing t_s")
-        if abs(float(ph.t_s[0]) - t_end) > 1e-9:
-            raise ConfigError(f"phase {ph.name} starts at {ph.t_s[0]}, previous ended {t_end}")
-        if any(leg not in range(4) for leg in ph.contacts):
-            raise ConfigError(f"phase {ph.name}: contacts {ph.contacts} not among legs 0..3")
-        t_end = float(ph.t_s[-1])
-
-
-class _Reference:
-    """Joint reference and feed-forward torque at time t (module docstring)."""
-
-    def __init__(self, phases: Sequence[ReplayPhase]) -> None:
-        self.phases = tuple(phases)
-        self.starts = np.array([float(ph.t_s[0]) for ph in phases])
-        self.period = float(phases[-1].t_s[-1])
-
-    def __call__(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(q^d, q̇^d (18,) each, τ_opt (12,)) at t ∈ [0, T]."""
-        i = int(np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.starts) - 1))
-        ph = self.phases[i]
-        k = int(np.clip(np.searchsorted(ph.t_s, t, side="right") - 1, 0, len(ph.t_s) - 2))
-        h = float(ph.t_s[k + 1] - ph.t_s[k])
-        s = float(np.clip((t - ph.t_s[k]) / h, 0.0, 1.0))
-        q0, q1 = ph.q[k], ph.q[k + 1]
-        v0, v1 = h * ph.dq[k], h * ph.dq[k + 1]
-        s2, s3 = s * s, s * s * s
-        q = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * v0
-        q = q + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * v1
-        dq = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * v0) / h
-        dq = dq + ((-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * v1) / h
-        tau = (1.0 - s) * ph.tau[k] + s * ph.tau[k + 1]
-        return q, dq, tau
 
 
 def stance_intervals(
@@ -189,8 +134,8 @@ def replay_gait(phases: Sequence[ReplayPhase], config: ReplayConfig | None = Non
     """Simulate one cycle of the gait ``phases`` (and the next cycle's first phase) in
     MuJoCo and measure it (module docstring)."""
     cfg = config or ReplayConfig()
-    _check_phases(phases)
-    ref = _Reference(phases)
+    check_phases(phases)
+    ref = GaitReference(phases)
     T = ref.period
     first, last = phases[0], phases[-1]
     delta = float(last.q[-1, 0] - first.q[0, 0])
@@ -216,8 +161,6 @@ def replay_gait(phases: Sequence[ReplayPhase], config: ReplayConfig | None = Non
     v_contact = np.empty((n_total + 1, 4, 2))  # horizontal velocity of the contact points
     qpos[0], qvel[0] = d.qpos, d.qvel
     touched: set[int] = set()
-    max_track, max_tau = 0.0, 0.0
-    kp, kd = cfg.kp_nm_per_rad, cfg.kd_nms_per_rad
     vel6 = np.zeros(6)
 
     def record(n: int) -> None:
@@ -232,23 +175,15 @@ def replay_gait(phases: Sequence[ReplayPhase], config: ReplayConfig | None = Non
             v_contact[n, leg] = (v[0] - r * w[1], v[1] + r * w[0])
         touched.update(int(g) for g in world.robot_geoms_in_contact())
 
-    for n in range(n_total):
-        t = n * dt
-        if t < T - 0.5 * dt:
-            qr, dqr, tau_ff = ref(t)
-        else:  # the next cycle's first phase, shifted by Δ
-            qr, dqr, tau_ff = ref(min(t - T, t_first))
-        qd, dqd = qr[6:], dqr[6:]
-        qj, dqj = d.qpos[7:], d.qvel[6:]
-        tau = cfg.torque_scale * tau_ff + kp * (qd - qj) + kd * (dqd - dqj)
-        max_track = max(max_track, float(np.abs(qd - qj).max()))
-        max_tau = max(
-            max_tau,
-            float(np.abs(np.clip(tau, -a1.MOTOR_TORQUE_LIMIT_NM, a1.MOTOR_TORQUE_LIMIT_NM)).max()),
-        )
-        world.step(tau)
-        record(n)
-        qpos[n + 1], qvel[n + 1] = d.qpos, d.qvel
+    tracker = GaitTracker(ref, cfg, dt, t_first)
+
+    def after_step(readings: SensorReadings, tau: FloatArray) -> bool:
+        n = tracker.n_steps  # steps taken, so the state is that of t_n
+        record(n - 1)
+        qpos[n], qvel[n] = d.qpos, d.qvel
+        return False  # no scoring: the whole cycle is measured
+
+    drive(world, tracker, world.readings(), n_total, 1, after_step)
     mujoco.mj_forward(m, d)
     record(n_total)
 
@@ -291,7 +226,7 @@ def replay_gait(phases: Sequence[ReplayPhase], config: ReplayConfig | None = Non
         linear_velocity_error_mps=float(np.linalg.norm(qv[0:3] - qvel_1[0:3])),
         angular_velocity_error_radps=float(np.linalg.norm(qv[3:6] - qvel_1[3:6])),
         joint_velocity_error_radps=float(np.abs(qv[6:] - qvel_1[6:]).max()),
-        max_joint_tracking_rad=max_track,
-        max_torque_nm=max_tau,
+        max_joint_tracking_rad=tracker.max_track_rad,
+        max_torque_nm=tracker.max_tau_nm,
         non_foot_contacts=names,
     )
