@@ -1,6 +1,6 @@
 """Time a gait-library build: the full 625-gait grid (default) or any other, from scratch.
 
-Runs :func:`stepstone.library.build_library` into a fresh cache folder (a temporary one
+Runs :func:`stepstone.trajopt.build_library` into a fresh cache folder (a temporary one
 unless ``--cache`` is given; an existing cache is resumed, and then the wall time is only
 this run's), prints the build report, per-gait figures of the solved gaits (IPOPT
 iterations, solver wall and worker CPU time), the load average before and after, and
@@ -9,7 +9,7 @@ on the machine; the total worker CPU time divided by the workers is the quiet-ma
 estimate and is printed beside it.
 
     python benchmarks/library_build.py [--grid -0.2,-0.1,0,0.1,0.2] [--workers 2]
-        [--cache DIR] [--out FILE]
+        [--executor local|ray] [--address RAY_ADDRESS] [--cache DIR] [--out FILE]
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ def main() -> None:
     parser.add_argument("--grid", default="-0.2,-0.1,0,0.1,0.2")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--executor", default="local")
+    parser.add_argument("--address", default=None, help="Ray cluster (--executor ray)")
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--qs-nodes", type=int, default=5)
@@ -61,7 +62,9 @@ def main() -> None:
                 last[0] = time.perf_counter()
                 print(f"  {done}/{total} gaits after {last[0] - t0:.0f} s", flush=True)
 
-        report = build_library(grid, config, cache, args.executor, args.workers, None, progress)
+        report = build_library(
+            grid, config, cache, args.executor, args.workers, args.address, progress
+        )
         wall = time.perf_counter() - t0
         if args.out is not None:
             write_library(

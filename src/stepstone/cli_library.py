@@ -23,8 +23,12 @@ def build(
     grid: Annotated[
         str, typer.Option(help="step-length values L in m, comma-separated (grid L⁴)")
     ] = "-0.2,-0.1,0,0.1,0.2",
-    workers: Annotated[int, typer.Option(help="worker processes (1: in this process)")] = 2,
-    executor: Annotated[str, typer.Option(help="local | ray")] = "local",
+    workers: Annotated[
+        int, typer.Option(help="worker processes or Ray actors (local, 1: in this process)")
+    ] = 2,
+    executor: Annotated[
+        str, typer.Option(help="local (process pool) | ray (pip install 'stepstone[cluster]')")
+    ] = "local",
     address: Annotated[str | None, typer.Option(help="Ray cluster address (executor ray)")] = None,
     cache: Annotated[
         Path, typer.Option(help="per-gait results; a build run again here resumes")
@@ -36,6 +40,9 @@ def build(
     ds_nodes: Annotated[int, typer.Option(help="collocation nodes per DS phase")] = 9,
 ) -> None:
     """Solve every gait of the grid (resuming a cached build), write the library file."""
+    from stepstone.parallel import one_blas_thread
+
+    one_blas_thread()  # before IPOPT loads: --workers 1 then solves as a pool worker does
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from stepstone.library.grid import LibraryGrid

@@ -1,11 +1,14 @@
 """Build runner, library file and queries, on a coarse 2⁴-gait sub-grid built in-process.
 
 One build per test session (about 15 s): the interrupted-and-resumed build below is it.
+Its last solve is repeated on a 2-process pool, which must give the same gait bit for bit.
 """
 
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -22,9 +25,14 @@ from stepstone.library import (
     read_library,
 )
 from stepstone.library.store import checksum
+from stepstone.parallel import CorruptResultError, one_blas_thread
 from stepstone.trajopt import BuildReport, TrotNlp, build_library, write_library
 from stepstone.trajopt.build import GaitRecord
 from tests.trajopt.conftest import COARSE, SolvedGaits
+
+# Before any IPOPT solve of the session (at collection): the in-process build below then
+# sums in the order of a pool worker or a Ray actor, which have one BLAS thread each.
+one_blas_thread()
 
 GRID = LibraryGrid((0.0, 0.1))
 
@@ -34,9 +42,14 @@ class Interrupt(Exception):
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory: pytest.TempPathFactory, solved: SolvedGaits) -> tuple[BuildReport, int]:
+def build_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("library") / "cache"
+
+
+@pytest.fixture(scope="module")
+def built(build_cache: Path, solved: SolvedGaits) -> tuple[BuildReport, int]:
     """(report of the resumed build, gaits finished before the interruption)."""
-    cache = tmp_path_factory.mktemp("library") / "cache"
+    cache = build_cache
     seen: list[GaitRecord] = []
 
     def stop_after_five(done: int, total: int, rec: GaitRecord) -> None:
@@ -88,6 +101,41 @@ def test_a_cache_for_another_problem_is_refused(tmp_path: Path) -> None:
     build_library(LibraryGrid((0.0,)), COARSE, tmp_path, workers=1)
     with pytest.raises(ConfigError, match="grid_m"):
         build_library(GRID, COARSE, tmp_path, workers=1)
+
+
+def test_a_build_resumed_on_a_process_pool_solves_the_same_gaits(
+    built: tuple[BuildReport, int], build_cache: Path, tmp_path: Path
+) -> None:
+    """The continuation's warm starts do not depend on the executor or the worker count."""
+    report, _ = built
+    cache = tmp_path / "cache"
+    shutil.copytree(build_cache, cache)
+    last = [r.key for r in report.records.values() if r.source == "solved"][-1]
+    gone = [last] + [k for k, r in report.records.items() if r.derived_from == last]
+    for key in gone:  # as if the build had been stopped before its last solve
+        (cache / "gaits" / f"{GRID.name(key)}.npz").unlink()
+    again = build_library(GRID, COARSE, cache, workers=2)
+    assert again.resumed == 16 - len(gone) and len(again.records) == 16
+    for key in gone:
+        a, b = again.records[key], report.records[key]
+        assert (a.source, a.derived_from) == (b.source, b.derived_from) and a.converged
+        assert [(t.start, t.status, t.iterations) for t in a.attempts] == [
+            (t.start, t.status, t.iterations) for t in b.attempts
+        ]
+        for name in ("x", "lam_x", "lam_g"):
+            np.testing.assert_array_equal(getattr(a.solution, name), getattr(b.solution, name))
+    assert again.runs[-1]["workers"] == 2 and again.runs[-1]["gaits_finished"] == len(gone)
+
+
+def test_a_corrupt_gait_file_is_named(
+    built: tuple[BuildReport, int], build_cache: Path, tmp_path: Path
+) -> None:
+    cache = tmp_path / "cache"
+    shutil.copytree(build_cache, cache)
+    bad = cache / "gaits" / f"{GRID.name(GRID.seed)}.npz"
+    bad.write_bytes(bad.read_bytes()[:200])  # truncated outside the build
+    with pytest.raises(CorruptResultError, match=rf"{re.escape(bad.name)}.*delete it"):
+        build_library(GRID, COARSE, cache, workers=1)
 
 
 def test_grid_points_return_the_stored_gait_exactly(

@@ -10,11 +10,18 @@ half-cycle shift of a solved gait (:mod:`stepstone.trajopt.solution_symmetry`).
 Every finished gait is written at once to ``cache_dir/gaits/<name>.npz`` (atomically), so
 an interrupted build started again with the same ``cache_dir`` resumes where it stopped;
 ``cache_dir/manifest.json`` records the grid, the NLP settings and the model hash, and a
-cache made for other ones is refused rather than mixed in.
+cache made for other ones is refused rather than mixed in (:mod:`.build_cache`, a
+:class:`stepstone.parallel.ResultStore`).  The gaits are solved by
+:class:`~stepstone.trajopt.build_tasks.GaitWorker` on a :mod:`stepstone.parallel`
+executor: in this process (``workers`` = 1), a local process pool, or Ray actors.  Which
+gait is submitted next and with which warm starts is decided here, in this process, from
+the gaits finished so far; the parent of each gait is fixed by the grid's plan, so the
+solved gaits do not depend on the executor or the number of workers.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Callable
@@ -26,9 +33,9 @@ from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError, StepstoneError, check_choice
 from stepstone.library.grid import Key, LibraryGrid
-from stepstone.trajopt.build_cache import BuildCache, GaitRecord
-from stepstone.trajopt.build_tasks import GaitTask, TaskResult
-from stepstone.trajopt.executors import EXECUTORS, make_executor
+from stepstone.parallel import EXECUTORS, Executor, make_executor
+from stepstone.trajopt.build_cache import GaitRecord, open_cache
+from stepstone.trajopt.build_tasks import GaitTask, GaitWorker, TaskResult
 from stepstone.trajopt.layout import TrotNlpConfig
 from stepstone.trajopt.solver import GaitSolution
 
@@ -119,9 +126,9 @@ def build_library(
         raise ConfigError(f"workers={workers}: need at least 1")
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    cache = BuildCache(cache_dir, grid, config)
+    cache = open_cache(cache_dir, grid, config)
     to_solve, derived = grid.plan()
-    records = {k: r for k in grid.keys() if (r := cache.load(k)) is not None}
+    records = {k: r for k in grid.keys() if (r := cache.load(grid.name(k))) is not None}
     resumed = len(records)
     # A gait whose partner was to be derived from it, but was not (the solve failed),
     # is solved on its own.
@@ -145,7 +152,9 @@ def build_library(
             return None  # a running gait may yet become a neighbour to start from
         return tuple((f"warm:{grid.name(n)}", records[n].solution) for n in chosen)
 
-    pool = make_executor(executor, config, workers, address) if pending else None
+    pool: Executor[GaitTask, TaskResult] | None = None
+    if pending:
+        pool = make_executor(executor, functools.partial(GaitWorker, config), workers, address)
     try:
         while pending or running:
             while pool is not None and pool.free_slots() > 0:
@@ -160,10 +169,10 @@ def build_library(
                 running.add(key)
             if pool is None or not running:
                 raise StepstoneError(f"library build stalled with {len(pending)} gaits pending")
-            result = pool.next_result()
+            _, result = pool.next_result()
             running.discard(result.key)
             for rec in _records(result):  # partner first: a crash in between re-solves both
-                cache.save(rec)
+                cache.save(grid.name(rec.key), rec)
                 records[rec.key] = rec
                 if progress is not None:
                     progress(len(records), grid.size, rec)

@@ -1,23 +1,26 @@
-"""The on-disk cache of a library build: one file per finished gait, resumable.
+"""The on-disk cache of a library build: what is gait-specific about it.
 
+The cache is a :class:`stepstone.parallel.ResultStore` (:func:`open_cache`):
 ``CACHE/gaits/<name>.npz`` holds a finished gait's :class:`GaitRecord` (solution, its
-multipliers, the IPOPT attempts), written atomically; ``CACHE/manifest.json`` what the cache
-is for (grid, NLP settings, model hash: :func:`manifest`), so a cache made for another one
-is refused rather than mixed in; ``CACHE/runs.json`` the log of build runs (wall time,
-workers).  Used by :func:`stepstone.trajopt.build.build_library`.
+multipliers, the IPOPT attempts; :class:`GaitCodec`), written atomically;
+``CACHE/manifest.json`` what the cache is for (grid, NLP settings, model hash:
+:func:`manifest`), so a cache made for another one is refused rather than mixed in;
+``CACHE/runs.json`` the log of build runs (wall time, workers).  An unreadable gait file
+is an error naming it (delete it to re-solve that gait).  Used by
+:func:`stepstone.trajopt.build.build_library`.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
-from stepstone.errors import ConfigError, StepstoneError
 from stepstone.library.grid import Key, LibraryGrid
+from stepstone.parallel import ResultStore
 from stepstone.robot.model_hash import model_hash
 from stepstone.trajopt.build_tasks import Attempt
 from stepstone.trajopt.layout import TrotNlpConfig
@@ -65,51 +68,16 @@ def manifest(grid: LibraryGrid, config: TrotNlpConfig) -> dict[str, object]:
     }
 
 
-class BuildCache:
-    """The per-gait results of one build on disk (module docstring)."""
+class GaitCodec:
+    """A :class:`GaitRecord` as ``<name>.npz``: arrays ``steps``, ``x``, ``lam_x``,
+    ``lam_g`` and a JSON ``meta`` string (source, solver figures, attempts)."""
 
-    def __init__(self, folder: Path, grid: LibraryGrid, config: TrotNlpConfig) -> None:
-        self.folder, self.grid = Path(folder), grid
-        (self.folder / "gaits").mkdir(parents=True, exist_ok=True)
-        want = manifest(grid, config)
-        path = self.folder / "manifest.json"
-        if path.exists():
-            try:
-                have = json.loads(path.read_text())
-            except (OSError, ValueError) as exc:
-                raise StepstoneError(f"build cache manifest {path} is unreadable: {exc}") from exc
-            if have != want:
-                diff = sorted(k for k in want if have.get(k) != want[k])
-                raise ConfigError(
-                    f"build cache {self.folder} was made for another {', '.join(diff)}; "
-                    "use another --cache folder (or delete this one to start afresh)"
-                )
-        else:
-            _write_atomic(path, json.dumps(want, indent=1).encode())
+    suffix = ".npz"
 
-    def runs(self) -> list[dict[str, object]]:
-        """The log of build runs on this cache (``runs.json``), oldest first."""
-        path = self.folder / "runs.json"
-        if not path.exists():
-            return []
-        try:
-            runs: list[dict[str, object]] = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise StepstoneError(f"build log {path} is unreadable: {exc}") from exc
-        return runs
+    def __init__(self, grid: LibraryGrid) -> None:
+        self._keys = {grid.name(k): k for k in grid.keys()}
 
-    def log_run(self, run: dict[str, object]) -> list[dict[str, object]]:
-        """Append one run to ``runs.json``; returns the whole log."""
-        runs = [*self.runs(), run]
-        _write_atomic(self.folder / "runs.json", json.dumps(runs, indent=1).encode())
-        return runs
-
-    def path(self, key: Key) -> Path:
-        """File of one gait."""
-        return self.folder / "gaits" / f"{self.grid.name(key)}.npz"
-
-    def save(self, record: GaitRecord) -> None:
-        """Write one finished gait (atomically: a crash leaves the old file or none)."""
+    def dump(self, record: GaitRecord, f: IO[bytes]) -> None:
         s = record.solution
         meta = {
             "source": record.source,
@@ -123,44 +91,33 @@ class BuildCache:
             "cpu_time_s": record.cpu_time_s,
             "attempts": [asdict(a) for a in record.attempts],
         }
-        tmp = self.path(record.key).with_suffix(".tmp.npz")
         np.savez(
-            tmp,
+            f,
             steps=s.steps,
             x=s.x,
             lam_x=s.lam_x,
             lam_g=s.lam_g,
             meta=np.array(json.dumps(meta)),
         )
-        os.replace(tmp, self.path(record.key))
 
-    def load(self, key: Key) -> GaitRecord | None:
-        """The stored gait, or None if it has not been finished."""
-        path = self.path(key)
-        if not path.exists():
-            return None
-        try:
-            with np.load(path) as z:
-                meta = json.loads(str(z["meta"]))
-                sol = GaitSolution(
-                    steps=z["steps"],
-                    x=z["x"],
-                    lam_x=z["lam_x"],
-                    lam_g=z["lam_g"],
-                    status=meta["status"],
-                    iterations=int(meta["iterations"]),
-                    wall_time_s=float(meta["wall_time_s"]),
-                    objective=float(meta["objective"]),
-                    max_violation=float(meta["max_violation"]),
-                    function_time_s=float(meta["function_time_s"]),
-                )
-        except (OSError, ValueError, KeyError) as exc:
-            raise StepstoneError(
-                f"build cache file {path} is corrupted ({exc}); delete it to re-solve that gait"
-            ) from exc
+    def load(self, f: IO[bytes], name: str) -> GaitRecord:
+        with np.load(f) as z:
+            meta = json.loads(str(z["meta"]))
+            sol = GaitSolution(
+                steps=z["steps"],
+                x=z["x"],
+                lam_x=z["lam_x"],
+                lam_g=z["lam_g"],
+                status=meta["status"],
+                iterations=int(meta["iterations"]),
+                wall_time_s=float(meta["wall_time_s"]),
+                objective=float(meta["objective"]),
+                max_violation=float(meta["max_violation"]),
+                function_time_s=float(meta["function_time_s"]),
+            )
         src = meta["derived_from"]
         return GaitRecord(
-            key,
+            self._keys[name],
             meta["source"],
             sol,
             tuple(Attempt(**a) for a in meta["attempts"]),
@@ -169,7 +126,15 @@ class BuildCache:
         )
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+def open_cache(folder: Path, grid: LibraryGrid, config: TrotNlpConfig) -> ResultStore[GaitRecord]:
+    """The build cache in ``folder`` for ``grid`` and ``config`` (created if new); refused
+    (:class:`stepstone.parallel.ManifestMismatchError`) if made for another one.  Items
+    are keyed by the gait's name (:meth:`LibraryGrid.name`)."""
+    return ResultStore(
+        folder,
+        manifest(grid, config),
+        GaitCodec(grid),
+        items="gaits",
+        what="build cache",
+        hint="use another --cache folder (or delete this one to start afresh)",
+    )

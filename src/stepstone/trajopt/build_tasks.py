@@ -2,8 +2,9 @@
 
 A :class:`GaitTask` carries everything a worker needs — the step lengths and the warm
 starts to try — so the same task runs in this process, in a local process pool or on a Ray
-cluster (:mod:`stepstone.trajopt.executors`), and returns a :class:`TaskResult` with the
-solution (primal point and multipliers) and every attempt's IPOPT status.
+cluster (:mod:`stepstone.parallel`, with :class:`GaitWorker` as the worker), and returns a
+:class:`TaskResult` with the solution (primal point and multipliers) and every attempt's
+IPOPT status.
 """
 
 from __future__ import annotations
@@ -60,10 +61,15 @@ class TaskResult:
 
 
 class GaitWorker:
-    """Holds one :class:`TrotNlp` (built once per process) and runs tasks on it."""
+    """Holds one :class:`TrotNlp` (built once per process) and runs tasks on it; a
+    :mod:`stepstone.parallel` worker (``worker(task)`` is ``worker.run(task)``)."""
 
     def __init__(self, config: TrotNlpConfig) -> None:
         self.nlp = TrotNlp(config)
+
+    def __call__(self, task: GaitTask) -> TaskResult:
+        """:meth:`run`."""
+        return self.run(task)
 
     def run(self, task: GaitTask) -> TaskResult:
         """Warm starts in order until one converges, then a cold start if none did."""
