@@ -14,7 +14,8 @@ lower layer (and its own package) — ``tests/architecture/test_layers.py`` enfo
       perception,      the runtime gait library (file reader, query, interpolation,
       library          mirror: numpy only)
     sim                the MuJoCo world, its sensors, the run loop, scoring, logs
-    robot, terrain     A1 model, kinematics, single-rigid-body values | seeded courses
+    robot, terrain,    A1 model, kinematics, single-rigid-body values | seeded courses |
+      parallel         one executor (in-process, process pool, Ray), resumable results
     errors, geometry,  the exception hierarchy | SO(3), SE_K(3), rotations |
       overrides,       dataclass field overrides (``--set a.b=1``) | source
       provenance, _gl  fingerprint | OpenGL backend choice
@@ -34,7 +35,7 @@ __version__ = "0.1.0"
 #: The package layers, bottom first (see the module docstring).
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"errors", "geometry", "overrides", "provenance", "_gl"}),
-    frozenset({"robot", "terrain"}),
+    frozenset({"robot", "terrain", "parallel"}),
     frozenset({"sim"}),
     frozenset({"estimation", "perception", "library"}),
     frozenset({"control", "planning", "trajopt"}),
