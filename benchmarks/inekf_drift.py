@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from stepstone.control import so3
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
+from stepstone.geometry import so3
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings

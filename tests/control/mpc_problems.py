@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from stepstone.control import so3
 from stepstone.control.mpc_types import MpcProblem
+from stepstone.geometry import so3
 from stepstone.robot.single_body import RigidBodyState
 
 N, DT = 10, 0.05

@@ -13,13 +13,8 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from stepstone.control.convex_mpc import (
-    ConvexMpc,
-    a1_rigid_body_params,
-    discrete_model,
-    euler_zyx,
-    state_vector,
-)
+from stepstone.control.convex_model import a1_rigid_body_params, discrete_model, state_vector
+from stepstone.control.convex_mpc import ConvexMpc
 from stepstone.control.mpc_types import MpcConfig, MpcProblem
 from stepstone.errors import ConfigError
 from stepstone.robot import a1, mjcf
@@ -75,13 +70,6 @@ def test_a1_params_match_mujoco_mass_matrix() -> None:
     # Free-joint rotational block: inertia about the trunk origin, trunk frame.
     expected_origin = PARAMS.inertia_body + m * (float(c @ c) * np.eye(3) - np.outer(c, c))
     np.testing.assert_allclose(M[3:6, 3:6], expected_origin, atol=1e-10)
-
-
-def test_euler_zyx_matches_scipy() -> None:
-    rng = np.random.default_rng(0)
-    for R in Rotation.random(200, random_state=rng):
-        yaw, pitch, roll = R.as_euler("ZYX")
-        np.testing.assert_allclose(euler_zyx(R.as_matrix()), [roll, pitch, yaw], atol=1e-12)
 
 
 def _continuous_rhs(

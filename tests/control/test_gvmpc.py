@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stepstone.control import so3
 from stepstone.control.gvmpc import Gvmpc
 from stepstone.control.mpc_types import MpcConfig, MpcProblem
 from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState, step_variational
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
 from stepstone.robot.single_body import a1_single_body
 from tests.control.mpc_problems import FEET, N, hover, random_problem
 

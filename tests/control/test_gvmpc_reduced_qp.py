@@ -12,8 +12,9 @@ import osqp
 import pytest
 import scipy.sparse as sp
 
-from stepstone.control import qp_common, so3
-from stepstone.control.gvmpc import LAMBDA_REGULARIZATION, Gvmpc
+from stepstone.control import qp_common
+from stepstone.control.gvmpc import Gvmpc
+from stepstone.control.gvmpc_values import LAMBDA_REGULARIZATION
 from stepstone.control.linearization import (
     error_state,
     error_state_log,
@@ -21,6 +22,7 @@ from stepstone.control.linearization import (
     reference_residual,
 )
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution
+from stepstone.geometry import so3
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.robot.single_body import RigidBodyParams, RigidBodyState, a1_single_body
 from stepstone.sim.loop import RunConfig, run_trial

@@ -10,7 +10,6 @@ import numpy.typing as npt
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stepstone.control import so3
 from stepstone.control.linearization import (
     error_state,
     error_state_log,
@@ -18,9 +17,12 @@ from stepstone.control.linearization import (
     linearize_horizon,
     reference_residual,
     retract,
+    rotation_blocks,
 )
 from stepstone.control.rigid_body import RigidBodyParams, RigidBodyState, step_variational
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
+from stepstone.robot.single_body import a1_single_body
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -254,3 +256,15 @@ def test_bad_inputs_raise() -> None:
         retract(ref, np.zeros(11))
     with pytest.raises(ConfigError, match="delta"):
         retract(ref, np.full(12, np.nan))
+
+
+@pytest.mark.parametrize("form", ["exact", "paper"])
+def test_rotation_blocks_equal_the_linearization(form: str) -> None:
+    """The MPC's vectorised rotation blocks (geometry.so3_batch) against linearize (so3)."""
+    params = a1_single_body().params
+    omega = np.random.default_rng(1).normal(scale=2.0, size=(8, 3))
+    blocks, dR = rotation_blocks(params, omega, 0.05, form)
+    for k, w in enumerate(omega):
+        A, _ = linearize(params, RigidBodyState(np.zeros(3), np.zeros(3), np.eye(3), w), 0.05, form)
+        np.testing.assert_allclose(blocks[k], A[6:12, 6:12], atol=1e-14)
+        np.testing.assert_allclose(dR[k], so3.exp(0.05 * w), atol=1e-15)

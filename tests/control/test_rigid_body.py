@@ -10,7 +10,6 @@ import numpy.typing as npt
 import pytest
 from scipy.spatial.transform import Rotation
 
-from stepstone.control import so3
 from stepstone.control.rigid_body import (
     RigidBodyParams,
     RigidBodyState,
@@ -22,6 +21,7 @@ from stepstone.control.rigid_body import (
     step_variational,
 )
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from stepstone.control import so3
 from stepstone.control.stance import clip_torques, stance_torques
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.world import World, WorldConfig

@@ -7,7 +7,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from stepstone.control import so3
 from stepstone.control.swing import (
     SwingConfig,
     SwingTrajectory,
@@ -15,6 +14,7 @@ from stepstone.control.swing import (
     world_to_body_target,
 )
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
 from stepstone.robot import a1, mjcf
 from stepstone.robot.kinematics import LegKinematics
 

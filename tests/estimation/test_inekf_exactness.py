@@ -18,7 +18,8 @@ import pytest
 from scipy.linalg import expm
 
 from stepstone.estimation import BaseEstimate, ImuSample, InEKFConfig, InvariantEKF, LegMeasurement
-from stepstone.estimation.lie import hat, sek3_exp, sek3_inverse, sek3_log
+from stepstone.geometry import sek3_exp, sek3_inverse, sek3_log
+from stepstone.geometry.so3 import hat
 from tests.estimation.inekf_sim import (
     FEET_BODY,
     G_WORLD,

@@ -39,10 +39,9 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from stepstone.control import so3
 from stepstone.estimation import InEKFConfig
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
-from stepstone.estimation.lie import sek3_exp
+from stepstone.geometry import sek3_exp, so3
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.loop import RunConfig, run_trial

@@ -22,7 +22,7 @@ import pytest
 from scipy.stats import chi2
 
 from stepstone.estimation import BaseEstimate, ImuSample, InEKFConfig, InvariantEKF, LegMeasurement
-from stepstone.estimation.lie import sek3_exp, sek3_inverse, sek3_log
+from stepstone.geometry import sek3_exp, sek3_inverse, sek3_log
 from tests.estimation.inekf_sim import (
     FEET_BODY,
     Trajectory,

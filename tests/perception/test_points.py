@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stepstone.errors import ConfigError, SensorError
-from stepstone.estimation.lie import sek3_exp, sek3_matrix
+from stepstone.geometry import sek3_exp, sek3_matrix
 from stepstone.perception import BasePose, CameraExtrinsics, PointCloud, camera_points_to_world
 from stepstone.sim.world import World
 from stepstone.terrain import TerrainConfig, make_terrain

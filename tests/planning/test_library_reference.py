@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import rot_z
 from stepstone.library import GaitLibrary
 from stepstone.planning.gait_schedule import TrotConfig
 from stepstone.planning.library_reference import LibraryReference, equal_step_gait
-from stepstone.planning.nominal_reference import ReferenceConfig, VelocityCommand, rot_z
+from stepstone.planning.nominal_reference import ReferenceConfig, VelocityCommand
 from stepstone.robot.single_body import RigidBodyState, a1_single_body
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import OutcomeKind

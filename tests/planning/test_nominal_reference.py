@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from stepstone.control import so3
 from stepstone.control.mpc_types import MpcProblem
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3, yaw_of
 from stepstone.planning.gait_schedule import TrotSchedule
 from stepstone.planning.nominal_reference import (
     NominalReference,
@@ -17,7 +17,6 @@ from stepstone.planning.nominal_reference import (
     VelocityCommand,
     hip_footprint_body,
     horizon_foot_positions,
-    yaw_of,
 )
 from stepstone.robot import a1
 from stepstone.robot.single_body import RigidBodyState

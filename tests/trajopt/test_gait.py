@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import matrix_from_euler_zyx
 from stepstone.library import GaitReference, mirror_gait
-from stepstone.library.gait import bernstein, elevate, euler_to_matrix
+from stepstone.library.gait import bernstein, elevate
 from stepstone.trajopt.gait_fit import fit_bezier, node_channels
 from tests.trajopt.conftest import SolvedGaits
 
@@ -67,7 +68,7 @@ def test_evaluate_is_continuous_and_periodic(solved: SolvedGaits) -> None:
         assert np.abs(a.omega_body - b.omega_body).max() < 1e-5
     ref = gait.evaluate(0.3)
     np.testing.assert_allclose(ref.R_world_body @ ref.R_world_body.T, np.eye(3), atol=1e-12)
-    np.testing.assert_allclose(ref.R_world_body, euler_to_matrix(ref.theta))
+    np.testing.assert_allclose(ref.R_world_body, matrix_from_euler_zyx(ref.theta))
     assert ref.height_m == ref.p_world[2]
     assert 0.2 < ref.height_m < 0.35
     assert gait.delta_m == pytest.approx(0.2)  # four 0.1 m steps, two per foot

@@ -1,18 +1,7 @@
 """Jacobian-linearised convex MPC baseline (Di Carlo et al., IROS 2018; motion_imitation).
 
-State (12-d, gravity as an affine term): ``x = [Θ, p, ω, v]`` with Θ = (roll, pitch, yaw)
-ZYX Euler angles of R_world_body [rad], p the CoM position [m, world], ω the angular
-velocity [rad/s, *world* frame] and v the CoM velocity [m/s, world]. Input: the four
-ground-reaction forces f_i [N, world] (force on foot i). With the small roll/pitch
-approximation, the yaw-rotated world inertia ``I_w = R_z(ψ) I_body R_z(ψ)ᵀ`` and the
-gyroscopic term ω × I ω dropped, the continuous model is linear::
-
-    Θ̇ = R_z(ψ)ᵀ ω,   ṗ = v,   ω̇ = I_w⁻¹ Σ r_i × f_i,   v̇ = Σ f_i / m + g
-
-with moment arms ``r_i = p_foot_i − p`` (world). It is discretised by an exact zero-order
-hold: A_c² = 0, so ``exp(A_c Δt) = 1 + Δt A_c`` and ``B_d = (Δt 1 + ½ Δt² A_c) B_c`` — the
-matrix exponential of the augmented system in closed form (motion_imitation uses the
-same exponential; forward Euler would drop the ½ Δt² terms). The linearisation point of
+The model (state ``x = [Θ, p, ω_world, v]``, the four world forces as input, exact
+zero-order hold) is :mod:`stepstone.control.convex_model`. The linearisation point of
 horizon step k (ψ_k in R_z and I_w, and p in r_i) is the measured state for k = 0 and the
 reference for k ≥ 1; the foot positions are ``problem.p_feet_world[k]``.
 
@@ -36,9 +25,8 @@ retried once from a cold start before the fallbacks of :class:`ConvexMpc` take o
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
@@ -48,15 +36,22 @@ import osqp
 import scipy.sparse as sp
 
 from stepstone.control import qp_common as qc
+from stepstone.control.convex_model import (
+    N_FEET,
+    NU,
+    NX,
+    gravity_term,
+    state_vector,
+    state_weights,
+    to_gvmpc_order,
+    zoh_blocks,
+)
 from stepstone.control.mpc_types import MpcConfig, MpcProblem, MpcSolution
 from stepstone.errors import ConfigError
-from stepstone.robot.single_body import RigidBodyParams, RigidBodyState
+from stepstone.robot.single_body import RigidBodyParams
 
 FloatArray = npt.NDArray[np.float64]
 
-NX = 12  # [Θ, p, ω_world, v]
-NU = 12  # four feet × (fx, fy, fz)
-N_FEET = 4
 DEFAULT_OSQP_SETTINGS: Mapping[str, Any] = MappingProxyType(
     {
         "verbose": False,
@@ -70,98 +65,9 @@ DEFAULT_OSQP_SETTINGS: Mapping[str, Any] = MappingProxyType(
 )
 
 
-def a1_rigid_body_params() -> RigidBodyParams:
-    """The A1 as one rigid body (total mass, composite inertia about the whole-body CoM in
-    the trunk frame at the nominal stance): :func:`stepstone.robot.single_body.a1_single_body`.
-
-    About (0.143, 0.389, 0.421) kg·m² on the diagonal — the legs roughly double the trunk's
-    own inertia in pitch/yaw (motion_imitation uses a hand-tuned (0.14, 0.35, 0.35)).
-    """
-    from stepstone.robot.single_body import a1_single_body
-
-    return a1_single_body().params
-
-
-def euler_zyx(R_world_body: npt.ArrayLike) -> FloatArray:
-    """(roll, pitch, yaw) [rad] with R = R_z(yaw) R_y(pitch) R_x(roll); yaw in (−π, π]."""
-    R = np.asarray(R_world_body, dtype=np.float64)
-    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
-    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
-
-
-def rot_z(yaw_rad: npt.ArrayLike) -> FloatArray:
-    """R_z(ψ), shape yaw.shape + (3, 3)."""
-    y = np.asarray(yaw_rad, dtype=np.float64)
-    c, s, z, o = np.cos(y), np.sin(y), np.zeros_like(y), np.ones_like(y)
-    return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(*y.shape, 3, 3)
-
-
-def _hat(v: FloatArray) -> FloatArray:
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    zero = np.zeros_like(x)
-    return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(*v.shape, 3)
-
-
-def state_vector(state: RigidBodyState, yaw_near_rad: float | None = None) -> FloatArray:
-    """x = [Θ, p_world, ω_world, v_world] (12,); yaw unwrapped to within π of yaw_near_rad."""
-    theta = euler_zyx(state.R_world_body)
-    if yaw_near_rad is not None:
-        theta[2] += 2.0 * math.pi * round((yaw_near_rad - theta[2]) / (2.0 * math.pi))
-    omega_world = state.R_world_body @ state.omega_body
-    return np.concatenate([theta, state.p_world, omega_world, state.v_world])
-
-
-def _blocks(
-    yaw: FloatArray, r_world: FloatArray, params: RigidBodyParams, dt: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per-step ZOH blocks for yaws (N,) and moment arms (N, 4, 3): A_Θω = Δt R_zᵀ (N,3,3),
-    B_Θ = ½Δt² R_zᵀ I_w⁻¹ r̂ and B_ω = Δt I_w⁻¹ r̂ (N, 4, 3, 3)."""
-    Rz = rot_z(yaw)
-    RzT = np.swapaxes(Rz, -1, -2)
-    Iw_inv = Rz @ params.inertia_inv_body @ RzT
-    M = Iw_inv[:, None] @ _hat(r_world)
-    return dt * RzT, 0.5 * dt * dt * RzT[:, None] @ M, dt * M
-
-
-def discrete_model(
-    yaw_rad: float, r_feet_world: npt.ArrayLike, params: RigidBodyParams, dt_s: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """(A_d (12,12), B_d (12,12), d (12,)) with x⁺ = A_d x + B_d u + d for one step at yaw ψ
-    and moment arms r_i = p_foot_i − p (4, 3) [m, world]; u stacks the 4 world forces."""
-    r = np.asarray(r_feet_world, dtype=np.float64).reshape(1, N_FEET, 3)
-    a_tw, b_t, b_w = _blocks(np.array([float(yaw_rad)]), r, params, float(dt_s))
-    dt, m = float(dt_s), params.mass_kg
-    A = np.eye(NX)
-    A[0:3, 6:9] = a_tw[0]
-    A[3:6, 9:12] = dt * np.eye(3)
-    B = np.zeros((NX, NU))
-    for i in range(N_FEET):
-        c = slice(3 * i, 3 * i + 3)
-        B[0:3, c], B[6:9, c] = b_t[0, i], b_w[0, i]
-        B[3:6, c], B[9:12, c] = 0.5 * dt * dt / m * np.eye(3), dt / m * np.eye(3)
-    return A, B, _gravity_term(params, dt)
-
-
-def _gravity_term(params: RigidBodyParams, dt: float) -> FloatArray:
-    """d = (Δt 1 + ½Δt² A_c) [0, 0, 0, g]: the ZOH effect of gravity over one step (12,)."""
-    g = params.gravity_world
-    return np.concatenate([np.zeros(3), 0.5 * dt * dt * g, np.zeros(3), dt * g])
-
-
-def _weights(w: Sequence[float]) -> FloatArray:
-    """GVMPC order (p, v, orientation, ω) → convex state order (Θ, p, ω, v)."""
-    a = np.asarray(w, dtype=np.float64)
-    return np.concatenate([a[6:9], a[0:3], a[9:12], a[3:6]])
-
-
 def _span(slices: list[slice]) -> slice:
     """One slice covering consecutively reserved builder slices."""
     return slice(slices[0].start, slices[-1].stop) if slices else slice(0, 0)
-
-
-def _to_gvmpc_order(e: FloatArray) -> FloatArray:
-    """Convex order (Θ, p, ω, v) → GVMPC error order (p, v, Θ, ω) on the last axis."""
-    return np.concatenate([e[..., 3:6], e[..., 9:12], e[..., 0:3], e[..., 6:9]], axis=-1)
 
 
 class ConvexMpc:
@@ -230,9 +136,10 @@ class ConvexMpc:
         for s, v in fixed:
             self._vals[s] = v
         self._s_atw, self._s_bt, self._s_bw = _span(a_tw), _span(b_t), _span(b_w)
-        self._d = _gravity_term(self.params, dt)
+        self._d = gravity_term(self.params, dt)
         self._l, self._u = np.zeros(n_rows), np.zeros(n_rows)  # rewritten every cycle
-        w = [_weights(cfg.q_weights)] * (N - 1) + [_weights(cfg.p_weights or cfg.q_weights)]
+        w = [state_weights(cfg.q_weights)] * (N - 1)
+        w += [state_weights(cfg.p_weights or cfg.q_weights)]
         self._w = np.stack(w)  # (N, 12) state weights of x_1..x_N
         r = np.tile(np.asarray(cfg.r_weights[0:3], dtype=np.float64) * fs**2, N_FEET * N)
         P = sp.diags(np.concatenate([self._w.ravel(), r])).tocsc()
@@ -249,7 +156,7 @@ class ConvexMpc:
         N, dt = self.config.horizon, self.config.dt_s
         yaw = np.concatenate([[x0[2]], x_ref[1:N, 2]])
         p_lin = np.concatenate([x0[None, 3:6], x_ref[1:N, 3:6]])
-        a_tw, b_t, b_w = _blocks(yaw, problem.p_feet_world - p_lin[:, None], self.params, dt)
+        a_tw, b_t, b_w = zoh_blocks(yaw, problem.p_feet_world - p_lin[:, None], self.params, dt)
         self._vals[self._s_atw] = -a_tw[1:].ravel()
         self._vals[self._s_bt] = -self._fs * b_t.ravel()
         self._vals[self._s_bw] = -self._fs * b_w.ravel()
@@ -299,7 +206,7 @@ class ConvexMpc:
         )
         dx = np.concatenate([(x0 - x_ref[0])[None], z[: self._ux].reshape(N, NX)])
         elapsed = time.perf_counter() - t0
-        return MpcSolution(forces.copy(), status, t_solve, elapsed, None, _to_gvmpc_order(dx))
+        return MpcSolution(forces.copy(), status, t_solve, elapsed, None, to_gvmpc_order(dx))
 
     def _run(self, cold: bool) -> tuple[str, FloatArray, float]:
         """One OSQP solve (from zeros and the initial rho if ``cold``): status, x, seconds."""

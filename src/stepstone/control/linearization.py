@@ -40,7 +40,6 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from stepstone.control import so3
 from stepstone.control.rigid_body import (
     RigidBodyParams,
     RigidBodyState,
@@ -48,6 +47,7 @@ from stepstone.control.rigid_body import (
     step_variational,
 )
 from stepstone.errors import ConfigError, check_choice
+from stepstone.geometry import so3, so3_batch
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -174,8 +174,6 @@ def rotation_blocks(
     The only part of A_k, B_k that changes with the reference (the rest is constant);
     the same matrices as :func:`linearize`, vectorised for the MPC's per-cycle update.
     """
-    from stepstone.control import so3_batch  # local: keeps this module's API small
-
     dt = check_dt(dt_s)
     inertia, inertia_inv = params.inertia_body, params.inertia_inv_body
     w = np.asarray(omega_body, dtype=np.float64)

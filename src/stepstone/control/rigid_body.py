@@ -33,8 +33,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from stepstone.control import so3
 from stepstone.errors import SimulationError
+from stepstone.geometry import so3
 from stepstone.robot.single_body import (
     RigidBodyParams,
     RigidBodyState,

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from stepstone.estimation.config import InEKFConfig
-from stepstone.estimation.lie import FloatArray, hat
+from stepstone.estimation.config import FloatArray, InEKFConfig
+from stepstone.geometry.so3 import hat
 
 NAV = 9  # rotation, velocity, position
 

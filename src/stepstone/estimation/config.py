@@ -25,9 +25,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError, check_range
-from stepstone.estimation.lie import FloatArray
+
+FloatArray = NDArray[np.float64]
 
 _HUGE = 1e6
 

@@ -46,13 +46,9 @@ from stepstone.errors import ConfigError, SensorError
 from stepstone.estimation._layout import NAV as _NAV
 from stepstone.estimation._layout import Layout as _Layout
 from stepstone.estimation.config import InEKFConfig
-from stepstone.estimation.lie import (
-    FloatArray,
-    exp_and_jacobian_rows,
-    hat_columns,
-    integration_matrix,
-)
-from stepstone.estimation.types import N_LEGS, BaseEstimate, ImuSample, LegMeasurement
+from stepstone.estimation.types import N_LEGS, BaseEstimate, FloatArray, ImuSample, LegMeasurement
+from stepstone.geometry import so3_batch
+from stepstone.geometry.gamma import exp_and_left_jacobian_rows, integration_matrix
 
 IntArray = NDArray[np.intp]
 # (error rows to copy, X columns to copy, new foot columns, their legs, their P blocks)
@@ -145,7 +141,7 @@ class InvariantEKF:
         r = x[:, :3]
         # Covariance first: A and Ĝ are evaluated at the estimate at the start of the step.
         lam = lay.lam
-        lam[3:] = hat_columns(x[:, 3:]).reshape(-1, 3)  # hat(v), hat(p), hat(d_i)
+        lam[3:] = so3_batch.hat(x[:, 3:].T).reshape(-1, 3)  # hat(v), hat(p), hat(d_i)
         f = lay.noise_factor
         f[3:nn, :3] = lam[3:] * lay.sigma_g_sqrt_dt
         m = self._P + f @ f.T
@@ -230,7 +226,7 @@ class InvariantEKF:
         lift = lay.lift  # X+ = exp(δ) X = Γ0 X + Γ1 [0 | Δ]
         lift[:3] = x
         lift[3:, 3:] = delta[3:nn].reshape(-1, 3).T
-        self._X = exp_and_jacobian_rows(delta[:3]) @ lift
+        self._X = exp_and_left_jacobian_rows(delta[:3]) @ lift
         if self._bias:
             self._bg = self._bg + delta[nn : nn + 3]
             self._ba = self._ba + delta[nn + 3 :]

@@ -28,8 +28,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError, SensorError, StepstoneError
-from stepstone.estimation.lie import FloatArray
 
+FloatArray = NDArray[np.float64]
 N_LEGS = 4
 MAX_IMU_DT_S = 1.0
 

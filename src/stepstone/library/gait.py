@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import matrix_from_euler_zyx
 from stepstone.library.mirror import MIRROR_LEG, S_MIRROR
 
 FloatArray = NDArray[np.float64]
@@ -72,20 +73,6 @@ def elevate(coeffs: FloatArray, degree: int) -> FloatArray:
         i = np.arange(1, d + 1)[:, None] / (d + 1)
         c = np.vstack([c[:1], i * c[:-1] + (1 - i) * c[1:], c[-1:]])
     return c
-
-
-def euler_to_matrix(theta: FloatArray) -> FloatArray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) for theta = (roll, pitch, yaw), rad."""
-    cr, sr = np.cos(theta[0]), np.sin(theta[0])
-    cp, sp = np.cos(theta[1]), np.sin(theta[1])
-    cy, sy = np.cos(theta[2]), np.sin(theta[2])
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 @dataclass(frozen=True)
@@ -149,7 +136,14 @@ class GaitParameters:
         c = bernstein(self.degree, np.array([s]))[0] @ self.coeffs[index]
         theta = c[6:9]
         return GaitReference(
-            c[0:3], c[3:6], theta, euler_to_matrix(theta), c[9:12], float(c[2]), index, float(s)
+            c[0:3],
+            c[3:6],
+            theta,
+            matrix_from_euler_zyx(theta),
+            c[9:12],
+            float(c[2]),
+            index,
+            float(s),
         )
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stepstone.errors import ConfigError, SensorError, StepstoneError
+from stepstone.geometry import yaw_of
 
 FloatArray = NDArray[np.float64]
 
@@ -106,7 +107,7 @@ class BasePose:
     @property
     def yaw_rad(self) -> float:
         """Heading of the body x axis about world z, rad."""
-        return float(np.arctan2(self.R_world_body[1, 0], self.R_world_body[0, 0]))
+        return yaw_of(self.R_world_body)
 
 
 @dataclass(frozen=True)

@@ -35,12 +35,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import rot_z, yaw_of
 from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
 from stepstone.planning.nominal_reference import (
     NominalReference,
     ReferenceConfig,
     VelocityCommand,
-    rot_z,
 )
 from stepstone.robot.single_body import RigidBodyState, a1_single_body
 
@@ -122,7 +122,7 @@ class LibraryReference:
         """The N + 1 reference states at schedule times tau_s, tau_s + dt, … (module doc);
         ``state`` carries the measured position and the desired heading, ``cmd`` the
         corrected velocity command."""
-        psi0 = math.atan2(state.R_world_body[1, 0], state.R_world_body[0, 0])
+        psi0 = yaw_of(state.R_world_body)
         w = cmd.yaw_rate_radps
         corr = np.array([cmd.vx_mps - self.speed_mps, cmd.vy_mps, 0.0])
         p0, _, _, _ = self._gamma(tau_s)

@@ -33,6 +33,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError, check_range
+from stepstone.geometry import rot_z, yaw_of
 from stepstone.planning.gait_schedule import TIME_EPS_S, TrotSchedule
 from stepstone.robot import a1
 from stepstone.robot.single_body import RigidBodyState
@@ -74,18 +75,6 @@ class ReferenceConfig:
         check_range("dt_s", self.dt_s, 1e-3, 0.5)
         check_range("raibert_gain_s", self.raibert_gain_s, 0.0, 1.0)
         check_range("gravity_mps2", self.gravity_mps2, 0.1, 100.0)
-
-
-def yaw_of(R_world_body: npt.ArrayLike) -> float:
-    """Heading (ZYX yaw) of a rotation matrix, rad."""
-    R = np.asarray(R_world_body, dtype=np.float64)
-    return float(math.atan2(R[1, 0], R[0, 0]))
-
-
-def rot_z(yaw: float) -> FloatArray:
-    """Rotation about world z by ``yaw`` rad."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def hip_footprint_body(leg: int) -> FloatArray:

@@ -15,7 +15,8 @@ are re-expressed in the ancestor's frame.
 Spatial quantities use Featherstone's order (angular; linear).  A spatial inertia about a
 frame's origin, in that frame's axes, is kept as the triple (mass m [kg], first moment
 h = m c [kg m], rotational inertia about the origin I_o [kg m^2]); as a 6×6 matrix it is
-``[[I_o, S(h)], [S(h)^T, m 1]]`` with S the cross-product matrix.
+``[[I_o, S(h)], [S(h)^T, m 1]]`` with S the cross-product matrix
+(:func:`stepstone.geometry.so3.hat`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import matrix_from_quat_wxyz, so3
 
 FloatArray = NDArray[np.float64]
 
@@ -86,29 +88,16 @@ class KinematicTree:
         return float(sum(b.mass_kg for b in self.bodies))
 
 
-def skew(v: FloatArray) -> FloatArray:
-    """Cross-product matrix: ``skew(a) @ b == np.cross(a, b)``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def quat_to_matrix(quat_wxyz: FloatArray) -> FloatArray:
-    """Rotation matrix of a (w, x, y, z) quaternion (normalised first)."""
-    out = np.zeros(9)
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    mujoco.mju_quat2Mat(out, q / np.linalg.norm(q))
-    return out.reshape(3, 3)
-
-
 def _body_inertia_in(
     model: mujoco.MjModel, b: int, R: FloatArray, p: FloatArray
 ) -> tuple[float, FloatArray, FloatArray]:
     """(m, h, I_o) of MuJoCo body ``b`` about the origin of a frame in which body ``b``'s
     frame sits at rotation ``R``, position ``p``."""
     m = float(model.body_mass[b])
-    R_i = R @ quat_to_matrix(model.body_iquat[b])
+    R_i = R @ matrix_from_quat_wxyz(model.body_iquat[b])
     inertia_com = R_i @ np.diag(model.body_inertia[b]) @ R_i.T
     c = R @ model.body_ipos[b] + p
-    return m, m * c, inertia_com - m * skew(c) @ skew(c)
+    return m, m * c, inertia_com - m * so3.hat(c) @ so3.hat(c)
 
 
 def tree_from_mujoco(model: mujoco.MjModel, base_body: str = "trunk") -> KinematicTree:
@@ -140,7 +129,7 @@ def tree_from_mujoco(model: mujoco.MjModel, base_body: str = "trunk") -> Kinemat
         if parent not in anchor:
             continue  # not in the robot's subtree
         k_par, R_par, p_par = anchor[parent]
-        R = R_par @ quat_to_matrix(model.body_quat[b])
+        R = R_par @ matrix_from_quat_wxyz(model.body_quat[b])
         p = R_par @ model.body_pos[b] + p_par
         name = model.body(b).name
         if model.body_jntnum[b] == 0:

@@ -10,15 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from stepstone.geometry import euler_zyx_from_matrix, matrix_from_quat_wxyz
 from stepstone.robot import a1
-
-
-def _roll_pitch_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = quat_wxyz.T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=1)
 
 
 def plot_run(log: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
@@ -30,7 +23,8 @@ def plot_run(log: dict[str, np.ndarray], path: str | Path, title: str = "") -> P
     for i, name in enumerate("xyz"):
         axes[0].plot(t, p[:, i], label=f"{name} (m)")
     axes[0].set_ylabel("trunk position (m)")
-    rpy = _roll_pitch_yaw(log["base_quat_wxyz"])
+    rots = matrix_from_quat_wxyz(log["base_quat_wxyz"])
+    rpy = np.array([euler_zyx_from_matrix(R) for R in rots]).reshape(-1, 3)
     for i, name in enumerate(("roll", "pitch", "yaw")):
         axes[1].plot(t, np.rad2deg(rpy[:, i]), label=name)
     axes[1].set_ylabel("trunk attitude (deg)")

@@ -31,6 +31,7 @@ import numpy as np
 from stepstone.control.mpc_types import MpcProblem
 from stepstone.control.stance import clip_torques
 from stepstone.errors import ConfigError
+from stepstone.geometry import rot_z, yaw_of
 from stepstone.planning.gait_schedule import PHASE_CONTACTS, GaitPhase, TrotSchedule
 from stepstone.planning.library_reference import LibraryReference
 from stepstone.planning.nominal_reference import (
@@ -38,8 +39,6 @@ from stepstone.planning.nominal_reference import (
     ReferenceConfig,
     VelocityCommand,
     horizon_foot_positions,
-    rot_z,
-    yaw_of,
 )
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics

@@ -12,6 +12,10 @@ manipulator equation of :mod:`stepstone.trajopt.dynamics` becomes, after substit
 
     D_e = Tᵀ D T,   (C q̇ + G)_e = Tᵀ (C ν + G + D Ṫ q̇_e),   J_e = J T,
     J̇_e q̇_e = J̇ ν + J Ṫ q̇_e,   B_e = Tᵀ B = B,   damping force −Tᵀ (d ⊙ T q̇_e).
+
+:func:`euler_zyx_to_quat` and :func:`euler_rate_matrix` are symbolic (SX) forms for the
+NLP; their numeric counterparts (``quat_wxyz_from_euler_zyx``,
+``omega_body_from_euler_zyx_rates``, ``matrix_from_euler_zyx``) are in :mod:`stepstone.geometry`.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from typing import Any
 
 import casadi as ca
 
+from stepstone.geometry import quat_wxyz_from_half_angles
 from stepstone.trajopt.dynamics import FullOrderDynamics, a1_dynamics
 
 SX = Any
@@ -29,15 +34,8 @@ SX = Any
 
 def euler_zyx_to_quat(theta: SX) -> SX:
     """Unit quaternion (w, x, y, z) of R = Rz(ψ) Ry(θ) Rx(φ), theta = (φ, θ, ψ) in rad."""
-    cr, sr = ca.cos(theta[0] / 2), ca.sin(theta[0] / 2)
-    cp, sp = ca.cos(theta[1] / 2), ca.sin(theta[1] / 2)
-    cy, sy = ca.cos(theta[2] / 2), ca.sin(theta[2] / 2)
-    return ca.vertcat(
-        cy * cp * cr + sy * sp * sr,
-        cy * cp * sr - sy * sp * cr,
-        cy * sp * cr + sy * cp * sr,
-        sy * cp * cr - cy * sp * sr,
-    )
+    trig = [(ca.cos(theta[i] / 2), ca.sin(theta[i] / 2)) for i in range(3)]
+    return ca.vertcat(*quat_wxyz_from_half_angles([c for c, _ in trig], [s for _, s in trig]))
 
 
 def euler_rate_matrix(theta: SX) -> SX:

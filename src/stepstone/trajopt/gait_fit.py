@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError
+from stepstone.geometry import omega_body_from_euler_zyx_rates
 from stepstone.library.gait import N_CHANNELS, GaitParameters, bernstein, elevate
 from stepstone.library.phases import PHASES
 from stepstone.library.step_lengths import foothold_offsets
@@ -36,16 +37,8 @@ def fit_bezier(values: FloatArray, start: FloatArray, end: FloatArray, degree: i
 
 def node_channels(ph: PhaseTrajectory) -> FloatArray:
     """(N, 12) channel values (p, v, Θ, ω_body) at a phase's nodes."""
-    th, dth = ph.q[:, 3:6], ph.dq[:, 3:6]
-    cr, sr, cp, sp = np.cos(th[:, 0]), np.sin(th[:, 0]), np.cos(th[:, 1]), np.sin(th[:, 1])
-    omega = np.stack(
-        [
-            dth[:, 0] - sp * dth[:, 2],
-            cr * dth[:, 1] + sr * cp * dth[:, 2],
-            -sr * dth[:, 1] + cr * cp * dth[:, 2],
-        ],
-        axis=1,
-    )
+    th = ph.q[:, 3:6]
+    omega = omega_body_from_euler_zyx_rates(th, ph.dq[:, 3:6])
     return np.hstack([ph.q[:, 0:3], ph.dq[:, 0:3], th, omega])
 
 

@@ -9,7 +9,8 @@ axes of the frame they are expressed in.  A frame ``i`` placed in frame ``p`` by
 :mod:`stepstone.robot.model_tree`.
 
 Numeric constants are passed as numpy arrays; CasADi drops products with exact zeros,
-so axis-aligned joints yield small graphs.
+so axis-aligned joints yield small graphs.  These are symbolic (SX) forms for the NLP; the
+numeric SO(3) and rotation maps (``hat`` = :func:`skew` here) are in :mod:`stepstone.geometry`.
 """
 
 from __future__ import annotations

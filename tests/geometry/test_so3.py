@@ -1,9 +1,11 @@
 """SO(3) tests against independent references: scipy's Rotation and matrix exponential,
-numpy's cross product, finite differences, and the group axioms."""
+numpy's cross product, exact rational Taylor series, finite differences, and the group
+axioms."""
 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import numpy.typing as npt
@@ -11,14 +13,15 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from stepstone.control import so3
 from stepstone.errors import ConfigError
+from stepstone.geometry import so3
 
 FloatArray = npt.NDArray[np.float64]
 
-# Angles that exercise the series branches, their boundary and the near-π branch.
-ANGLES = [0.0, 1e-12, 1e-8, 1e-5, 1e-3, 0.00999, 0.01, 0.01001, 0.3, 1.0, 1.5, 1.6, 2.5, 3.0]
-ANGLES += [math.pi - 1e-3, math.pi - 1e-6, math.pi - 1e-9]
+# Angles that exercise the series branches, both switches (so3.SHORT_SERIES_BELOW_RAD = 0.01,
+# so3.SERIES_BELOW_RAD = 0.1) and the near-π branch.
+ANGLES = [0.0, 1e-12, 1e-8, 1e-5, 1e-3, 0.00999, 0.01, 0.01001, 0.05, 0.0999, 0.1, 0.1001]
+ANGLES += [0.3, 1.0, 1.5, 1.6, 2.5, 3.0, math.pi - 1e-3, math.pi - 1e-6, math.pi - 1e-9]
 
 
 def _unit(rng: np.random.Generator) -> FloatArray:
@@ -58,6 +61,31 @@ def test_hat_is_cross_product_and_vee_inverts_it() -> None:
         np.testing.assert_allclose(so3.vee(A), a, rtol=0, atol=0)
         M = rng.normal(size=(3, 3))  # vee of a general matrix = vee of its skew part
         np.testing.assert_allclose(so3.hat(so3.vee(M)), 0.5 * (M - M.T), atol=1e-15, rtol=0)
+
+
+def _exact_coefficients(theta: float) -> list[float]:
+    """The four coefficients of so3.coefficients from their Taylor series in exact rational
+    arithmetic (40 terms: converged far beyond double precision for θ ≤ 0.5)."""
+    t2 = Fraction(theta) ** 2
+    return [
+        float(sum(Fraction((-1) ** k) * t2**k / math.factorial(2 * k + n) for k in range(40)))
+        for n in (1, 2, 3, 4)
+    ]
+
+
+def test_coefficients_are_accurate_on_both_sides_of_the_series_switch() -> None:
+    assert so3.SERIES_BELOW_RAD == 0.1
+    worst = np.zeros(4)
+    for theta in [*np.geomspace(1e-9, 0.5, 400), 0.0999999, 0.1, 0.1000001]:
+        exact = np.array(_exact_coefficients(float(theta)))
+        got = np.array(so3.coefficients(float(theta)))
+        worst = np.maximum(worst, np.abs(got - exact) / exact)
+    # sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³: ≤ 5e-14; Γ2's last one: its closed form
+    # just above the switch is the worst (≈ 2e-11, cancellation in θ² + 2 cos θ − 2).
+    assert worst[:3].max() < 5e-14, worst
+    assert worst[3] < 5e-11, worst
+    assert so3.coefficients(0.0) == (1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0)
+    assert so3.rodrigues_coefficients(0.3) == so3.coefficients(0.3)[:3]
 
 
 def test_exp_matches_scipy_and_expm() -> None:

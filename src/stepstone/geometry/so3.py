@@ -9,8 +9,7 @@ al. (ICRA 2022, "Geometric Model Predictive Control for Stance Legs") uses the r
 (body-frame) convention throughout: the orientation update ``R_{k+1} = R_k ΔR_k`` with
 ``ΔR_k = exp(Δt ω̂_k)`` and the variation ``δR = R^d η̂`` of its eq. (variation_rotmat).
 
-Formulas, with ``θ = |φ|`` (all coefficients switch to Taylor series for θ < 1e-2, so
-every function is exact to rounding at and near 0):
+Formulas, with ``θ = |φ|``:
 
 * ``hat(a) b = a × b``; ``vee`` is its inverse on skew-symmetric matrices.
 * ``exp(φ) = I + (sin θ/θ) φ̂ + ((1 − cos θ)/θ²) φ̂²``  (Rodrigues).
@@ -20,6 +19,19 @@ every function is exact to rounding at and near 0):
   ``exp(φ + δ) ≈ exp(φ) exp(J_r(φ) δ)``; left Jacobian ``J_l(φ) = J_r(−φ) = exp(φ) J_r(φ)``
   so that ``exp(φ + δ) ≈ exp(J_l(φ) δ) exp(φ)``;
   ``J_r⁻¹(φ) = I + ½ φ̂ + (1/θ² − (1 + cos θ)/(2θ sin θ)) φ̂²`` (singular at θ = 2π).
+
+Small angles. Every coefficient switches from its closed form to its Taylor series below
+a fixed angle, so every function is accurate to rounding at and near 0:
+
+* :func:`coefficients` (the Rodrigues coefficients, and the fourth one of Hartley's Γ2,
+  :mod:`stepstone.geometry.gamma`): four-term series below :data:`SERIES_BELOW_RAD`
+  = 0.1 rad. Γ2's ``(θ² + 2 cos θ − 2)/(2θ⁴)`` loses ~4 digits per decade of θ to
+  cancellation, so its closed form is good to ~2e-11 only from 0.1 up; the series'
+  largest relative error there is 3e-14 (in sin θ/θ, which multiplies a φ̂ of norm
+  ≤ 0.1: ≤ 3e-15 in ``exp``). The InEKF's numerics are these exactly.
+* θ/sin θ in :func:`log` and the J⁻¹ coefficient: three-term series below
+  :data:`SHORT_SERIES_BELOW_RAD` = 1e-2 rad (truncation ≤ 2e-15 there).
+* The batched maps (:mod:`stepstone.geometry.so3_batch`) have their own, documented there.
 """
 
 from __future__ import annotations
@@ -33,7 +45,10 @@ from stepstone.errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 
-_SERIES_THRESHOLD = 1e-2  # rad; below this the closed forms lose digits to cancellation
+#: rad: below it :func:`coefficients` uses its four-term Taylor series (module docstring).
+SERIES_BELOW_RAD = 0.1
+#: rad: below it θ/sin θ (in :func:`log`) and the J⁻¹ coefficient use three-term series.
+SHORT_SERIES_BELOW_RAD = 1e-2
 
 
 def _as_vec3(name: str, value: npt.ArrayLike) -> FloatArray:
@@ -70,22 +85,40 @@ def vee(M: npt.ArrayLike) -> FloatArray:
     return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
 
 
-def rodrigues_coefficients(theta: float) -> tuple[float, float, float]:
-    """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³), exact to rounding for all θ ≥ 0."""
-    if theta < _SERIES_THRESHOLD:
+def coefficients(theta: float) -> tuple[float, float, float, float]:
+    """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³, (θ² + 2 cos θ − 2)/(2θ⁴)) for θ ≥ 0.
+
+    The Rodrigues coefficients of exp and the Jacobians, and the fourth of Hartley's Γ2;
+    Taylor series below :data:`SERIES_BELOW_RAD` (module docstring).
+    """
+    if theta < SERIES_BELOW_RAD:
         t2 = theta * theta
-        a = 1.0 - t2 / 6.0 + t2 * t2 / 120.0
-        b = 0.5 - t2 / 24.0 + t2 * t2 / 720.0
-        c = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0
-        return a, b, c
-    s, co = math.sin(theta), math.cos(theta)
-    return s / theta, (1.0 - co) / theta**2, (theta - s) / theta**3
+        return (
+            1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0)),
+            0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)),
+            1.0 / 6.0 - t2 / 120.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)),
+            1.0 / 24.0 - t2 / 720.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0)),
+        )
+    s, c = math.sin(theta), math.cos(theta)
+    t2 = theta * theta
+    return (
+        s / theta,
+        (1.0 - c) / t2,
+        (theta - s) / (t2 * theta),
+        (t2 + 2.0 * c - 2.0) / (2.0 * t2 * t2),
+    )
+
+
+def rodrigues_coefficients(theta: float) -> tuple[float, float, float]:
+    """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³): the first three of :func:`coefficients`."""
+    a, b, c, _ = coefficients(theta)
+    return a, b, c
 
 
 def exp(phi: npt.ArrayLike) -> FloatArray:
     """Rotation matrix ``exp(φ̂)`` of the rotation vector φ (rad), by Rodrigues' formula."""
     p = _as_vec3("phi", phi)
-    a, b, _ = rodrigues_coefficients(float(np.linalg.norm(p)))
+    a, b, _, _ = coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) + a * K + b * (K @ K)
 
@@ -103,7 +136,7 @@ def log(R: npt.ArrayLike) -> FloatArray:
     s = float(np.linalg.norm(w))
     c = 0.5 * (float(np.trace(m)) - 1.0)
     theta = math.atan2(s, c)
-    if theta < _SERIES_THRESHOLD:
+    if theta < SHORT_SERIES_BELOW_RAD:
         t2 = theta * theta
         return w * (1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0)  # θ / sin θ
     if c >= 0.0:
@@ -120,7 +153,7 @@ def log(R: npt.ArrayLike) -> FloatArray:
 def right_jacobian(phi: npt.ArrayLike) -> FloatArray:
     """Right Jacobian ``J_r(φ)``: ``exp(φ + δ) = exp(φ) exp(J_r(φ) δ) + O(|δ|²)``."""
     p = _as_vec3("phi", phi)
-    _, b, c = rodrigues_coefficients(float(np.linalg.norm(p)))
+    _, b, c, _ = coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) - b * K + c * (K @ K)
 
@@ -128,14 +161,14 @@ def right_jacobian(phi: npt.ArrayLike) -> FloatArray:
 def left_jacobian(phi: npt.ArrayLike) -> FloatArray:
     """Left Jacobian ``J_l(φ) = J_r(−φ)``: ``exp(φ + δ) = exp(J_l(φ) δ) exp(φ) + O(|δ|²)``."""
     p = _as_vec3("phi", phi)
-    _, b, c = rodrigues_coefficients(float(np.linalg.norm(p)))
+    _, b, c, _ = coefficients(float(np.linalg.norm(p)))
     K = hat(p)
     return np.eye(3) + b * K + c * (K @ K)
 
 
 def _inverse_coefficient(theta: float) -> float:
     """1/θ² − (1 + cos θ)/(2θ sin θ) = (1 − (θ/2) cot(θ/2))/θ²."""
-    if theta < _SERIES_THRESHOLD:
+    if theta < SHORT_SERIES_BELOW_RAD:
         t2 = theta * theta
         return 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
     half = 0.5 * theta
