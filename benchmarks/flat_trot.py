@@ -36,6 +36,7 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stepstone.control.mpc_types import MpcConfig  # noqa: E402
+from stepstone.geometry import matrix_from_quat_wxyz, yaw_of  # noqa: E402
 from stepstone.planning.nominal_reference import VelocityCommand  # noqa: E402
 from stepstone.provenance import source_fingerprint  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
@@ -77,12 +78,6 @@ class Trial:
     @property
     def straight(self) -> bool:
         return self.yaw_rate_radps == 0.0
-
-
-def yaw_from_quat(quat_wxyz: np.ndarray) -> np.ndarray:
-    """ZYX yaw (rad, wrapped) of (n, 4) quaternions (w, x, y, z)."""
-    w, x, y, z = quat_wxyz.T
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def run_one(trial: Trial) -> dict[str, Any]:
@@ -143,7 +138,7 @@ def window_metrics(log: dict[str, np.ndarray], trial: Trial) -> dict[str, float]
         keys = ("err_mean", "err_rms", "heading_drift", "lat_drift")
         return {**dict.fromkeys(keys, nan), "span_s": 0.0}
     tw = t[mask]
-    yaw = np.unwrap(yaw_from_quat(log["base_quat_wxyz"][mask]))
+    yaw = np.unwrap([yaw_of(R) for R in matrix_from_quat_wxyz(log["base_quat_wxyz"][mask])])
     v = log["base_v_world"][mask]
     v_fwd = np.cos(yaw) * v[:, 0] + np.sin(yaw) * v[:, 1]
     v_lat = -np.sin(yaw) * v[:, 0] + np.cos(yaw) * v[:, 1]

@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
-from stepstone.geometry import so3
+from stepstone.geometry import so3, yaw_of
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings
@@ -58,7 +58,7 @@ class EstimatingController:
             ]
         )
         nees = float(xi @ np.linalg.solve(est.covariance, xi))
-        yaw_err = float(np.arctan2(R_err[1, 0], R_err[0, 0]))
+        yaw_err = yaw_of(R_err)
         self.rows.append((t_s, est.p_world - truth.base.p_world, truth.base.p_world, yaw_err))
         self.nees.append(nees)
         return self.trot.step(t_s, readings)
