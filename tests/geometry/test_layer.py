@@ -1,5 +1,5 @@
-"""stepstone.geometry is the bottom layer: its modules import numpy, math and
-stepstone.errors only (read from the source, nothing is imported)."""
+"""stepstone.geometry is the bottom layer: its modules import numpy, stepstone.errors and
+a few standard-library modules only (read from the source, nothing is imported)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,13 @@ import pytest
 
 import stepstone.geometry
 
-ALLOWED = {"__future__", "math", "numpy", "numpy.typing", "stepstone.errors"}
+ALLOWED = {"__future__", "collections.abc", "math", "typing", "numpy", "numpy.typing"}
+ALLOWED |= {"stepstone.errors"}
 MODULES = sorted(Path(stepstone.geometry.__file__).parent.glob("*.py"))
 
 
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: p.name)
-def test_geometry_imports_only_numpy_and_errors(path: Path) -> None:
+def test_geometry_imports_only_numpy_errors_and_stdlib(path: Path) -> None:
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
