@@ -1,6 +1,8 @@
-"""stepstone.planning: the gait phase schedule and (for now) a velocity-command reference
-with Raibert footholds; footstep and gait selection from the library come later."""
+"""stepstone.planning: the gait phase schedule, a velocity-command reference with Raibert
+footholds, and the footstep planner (footholds on the steppable map, looking ahead);
+gait selection from the library comes later."""
 
+from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner, FootstepPlannerConfig
 from stepstone.planning.gait_schedule import GaitPhase, TrotConfig, TrotSchedule
 from stepstone.planning.nominal_reference import (
     NominalReference,
@@ -10,6 +12,9 @@ from stepstone.planning.nominal_reference import (
 )
 
 __all__ = [
+    "FootstepPlan",
+    "FootstepPlanner",
+    "FootstepPlannerConfig",
     "GaitPhase",
     "NominalReference",
     "ReferenceConfig",

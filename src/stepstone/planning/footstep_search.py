@@ -1,4 +1,4 @@
-"""One foot's footholds over the look-ahead: a dynamic programme along its line.
+"""Each foot's footholds over the look-ahead: a dynamic programme along its line.
 
 The search behind :class:`~stepstone.planning.footsteps.FootstepPlanner` (read its
 module docstring first). One foot lifts off at x0 and takes J swings with nominal step
@@ -31,6 +31,10 @@ of x the foot could reach at swing d (within the step range and the lag bound) h
 unknown cells (height NaN, or off the map's grid) in the lateral band, ``"gap"`` when
 all of it is known and not steppable, ``"range"`` when even the largest steps fall more
 than ``max_lag_m`` behind the nominal (the nominal outruns the step range).
+
+The feet are independent, but they are searched together (:func:`search_feet`): one
+lattice per swing, padded to the widest of the feet's ranges, so that each numpy
+operation serves all four (the planner's time is mostly per-call overhead).
 """
 
 from __future__ import annotations
@@ -41,7 +45,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from stepstone.perception.footholds import FootholdMap
@@ -51,7 +54,7 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 _EPS = 1e-9
 BLOCK_CODES: tuple[str, ...] = ("", "gap", "unknown", "range")
-"""Values of :attr:`FootSearch.blocked`: "" (not blocked) and the three reasons above."""
+"""Values of :attr:`FeetSearch.blocked`: "" (not blocked) and the three reasons above."""
 
 
 @dataclass(frozen=True)
@@ -69,25 +72,26 @@ class SearchSpec:
     max_lag_m: float
 
 
-class FootSearch(NamedTuple):
-    """One foot's answer, per look-ahead swing j (J of them):
+class FeetSearch(NamedTuple):
+    """The answer for F feet, per foot f and look-ahead swing j (J of them):
 
-    ``xy_world`` (J, 2) touchdowns, m; ``step_m`` (J,) x step lengths (from the previous
-    touchdown, the first from the lift-off), m; ``lateral_m`` (J,) offsets of the
-    touchdowns from the foot's line, m; ``planned`` (J,) whether the swing lands on a
-    chosen steppable foothold (False: held, step 0); ``cost`` of the planned swings;
-    ``blocked`` a :data:`BLOCK_CODES` value; ``frontier_x_m`` the farthest x the foot
-    reaches on steppable footholds at its deepest planned swing (x0 if none); ``window_x_m``
-    the x-window it could not land in when blocked (else None), m."""
+    ``xy_world`` (F, J, 2) touchdowns, m; ``step_m`` (F, J) x step lengths (from the
+    previous touchdown, the first from the lift-off), m; ``lateral_m`` (F, J) offsets of
+    the touchdowns from the foot's line, m; ``planned`` (F, J) whether the swing lands on
+    a chosen steppable foothold (False: held, step 0); ``cost`` (F,) of the planned
+    swings; ``blocked`` per foot a :data:`BLOCK_CODES` value; ``frontier_x_m`` (F,) the
+    farthest x each foot reaches on steppable footholds at its deepest planned swing (its
+    lift-off x if none); ``window_x_m`` per foot the x-window it could not land in when
+    blocked by a gap or unknown terrain (else None), m."""
 
     xy_world: FloatArray
     step_m: FloatArray
     lateral_m: FloatArray
     planned: BoolArray
-    cost: float
-    blocked: str
-    frontier_x_m: float
-    window_x_m: tuple[float, float] | None
+    cost: FloatArray
+    blocked: tuple[str, ...]
+    frontier_x_m: FloatArray
+    window_x_m: tuple[tuple[float, float] | None, ...]
 
 
 def lateral_offsets(limit_m: float, resolution_m: float) -> FloatArray:
@@ -101,29 +105,52 @@ def lateral_offsets(limit_m: float, resolution_m: float) -> FloatArray:
     return np.stack([left, right])
 
 
-def _cells(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> tuple[IntArray, IntArray, BoolArray]:
-    """Cell indices (clipped) of the points (x[..., a], y[..., b]) of the per-row outer
-    products of x (..., A) and y (..., B), and whether each is on the grid, (..., A, B) —
-    the lookup of :meth:`GridGeometry.cell_index`."""
-    g = fmap.geometry
-    h, (ox, oy), (nx, ny) = g.resolution_m, g.origin_xy, g.shape
-    ix = np.floor((x - ox) / h).astype(np.int64)
-    iy = np.floor((y - oy) / h).astype(np.int64)
-    inside = ((ix >= 0) & (ix < nx))[..., :, None] & ((iy >= 0) & (iy < ny))[..., None, :]
-    return np.clip(ix, 0, nx - 1)[..., :, None], np.clip(iy, 0, ny - 1)[..., None, :], inside
+class _Lookup:
+    """Steppable-mask lookups of a group of feet (``feet``, a slice or index array) on one
+    map: the cells of the points (x[f, a], y[f, b]) as in :meth:`GridGeometry.cell_index`,
+    the y part (fixed over the swings) computed once."""
 
+    def __init__(self, fmap: FootholdMap, feet: slice | IntArray, y: FloatArray) -> None:
+        g = fmap.geometry
+        self.mask, self.feet = fmap.steppable.ravel(), feet
+        self.h, self.ox, (self.nx, self.ny) = g.resolution_m, g.origin_xy[0], g.shape
+        iy = np.floor((y - g.origin_xy[1]) / g.resolution_m).astype(np.int64)
+        self.iy = np.minimum(np.maximum(iy, 0), self.ny - 1)[:, None, :]
+        self.in_y = ((iy >= 0) & (iy < self.ny))[:, None, :]
 
-def _steppable(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> BoolArray:
-    """Whether (x[..., a], y[..., b]) is steppable, (..., A, B) (False off the grid)."""
-    ix, iy, inside = _cells(fmap, x, y)
-    out: BoolArray = fmap.steppable[ix, iy] & inside
-    return out
+    def steppable(self, x: FloatArray) -> BoolArray:
+        """(feet, A, B) whether each point is steppable (False off the grid)."""
+        ix = np.floor((x - self.ox) / self.h).astype(np.int64)
+        in_x = (ix >= 0) & (ix < self.nx)
+        np.minimum(np.maximum(ix, 0, out=ix), self.nx - 1, out=ix)
+        ix *= self.ny
+        out: BoolArray = self.mask.take(ix[:, :, None] + self.iy)
+        out &= in_x[:, :, None]
+        out &= self.in_y
+        return out
 
 
 def _any_unknown(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> bool:
     """Whether any (x[a], y[b]) is off the map's grid or on a cell of unknown height."""
-    ix, iy, inside = _cells(fmap, x, y)
-    return bool((~inside).any() or np.isnan(fmap.height[ix, iy]).any())
+    g = fmap.geometry
+    h, (ox, oy), (nx, ny) = g.resolution_m, g.origin_xy, g.shape
+    ix = np.floor((x - ox) / h).astype(np.int64)
+    iy = np.floor((y - oy) / h).astype(np.int64)
+    if ix.min() < 0 or ix.max() >= nx or iy.min() < 0 or iy.max() >= ny:
+        return True
+    return bool(np.isnan(fmap.height[ix[:, None], iy[None, :]]).any())
+
+
+def _groups(maps: Sequence[FootholdMap]) -> list[tuple[FootholdMap, slice | IntArray]]:
+    """The feet on each distinct map (by identity): a slice where they are contiguous."""
+    groups: dict[int, list[int]] = {}
+    for f, m in enumerate(maps):
+        groups.setdefault(id(m), []).append(f)
+    out: list[tuple[FootholdMap, slice | IntArray]] = []
+    for fs in groups.values():
+        contiguous = fs == list(range(fs[0], fs[-1] + 1))
+        out.append((maps[fs[0]], slice(fs[0], fs[-1] + 1) if contiguous else np.array(fs)))
+    return out
 
 
 def search_feet(
@@ -133,119 +160,160 @@ def search_feet(
     y_line: FloatArray,
     sides: IntArray,
     nominal_m: FloatArray,
-) -> list[FootSearch]:
+) -> FeetSearch:
     """The best footholds of F feet, each lifting off at ``xy0[f]`` (world, m) for
     swings with nominal step lengths ``nominal_m[f]`` (F, J), landing on ``maps[f]``
     within the lateral band around ``y_line[f]`` (world y, m); ``sides[f]`` 0 for a left
-    foot, 1 for a right one (module docstring). The feet are independent; they are
-    searched together, on one lattice padded to the widest of their ranges, so that the
-    numpy work per swing is done once."""
+    foot, 1 for a right one (module docstring)."""
     n_feet, n_swings = nominal_m.shape
     h = spec.resolution_m
-    offsets = spec.lateral_offsets_m[sides]  # (F, n_o)
+    rows_f = np.arange(n_feet)[:, None]
+    offsets = spec.lateral_offsets_m[sides]  # (F, n_o), preferred first
     y_cand = y_line[:, None] + offsets
+    lat_cost = spec.lateral_weight * offsets**2
     lag_cells = math.floor(spec.max_lag_m / h + _EPS)
     d_lo = np.ceil((spec.step_min_m - nominal_m) / h - _EPS).astype(np.int64)
     d_hi = np.floor((spec.step_max_m - nominal_m) / h + _EPS).astype(np.int64)
-    progress = np.cumsum(nominal_m, axis=1)
-    groups: dict[int, list[int]] = {}
-    for f, m in enumerate(maps):
-        groups.setdefault(id(m), []).append(f)
-    by_map = [(maps[fs[0]], np.array(fs)) for fs in groups.values()]
+    d_min, d_max = int(d_lo.min()), int(d_hi.max())  # one step axis for every swing
+    n_d = d_max - d_min + 1
+    d_col = d_max - np.arange(n_d)  # column c is the step d = d_max − c (cells)
+    in_range = (d_col >= d_lo[:, :, None]) & (d_col <= d_hi[:, :, None])  # (F, J, n_d)
+    kernels = np.where(in_range, spec.step_weight * (d_col * h) ** 2, np.inf)[..., None]
+    x_nominal = xy0[:, :1] + np.cumsum(nominal_m, axis=1)  # (F, J)
+    lookups = [_Lookup(m, fs, y_cand[fs]) for m, fs in _groups(maps)]
 
     prev, prev_lo = np.zeros((n_feet, 1)), 0
-    back: list[tuple[int, IntArray, FloatArray]] = []  # per swing: (lo, step d, offset)
-    alive = np.ones(n_feet, dtype=np.bool_)
-    # per foot: its deepest finite costs, their first lattice index, and that depth
-    last: list[tuple[FloatArray, int, int]] = [(prev[0], 0, 0)] * n_feet
+    back: list[_Swing] = []
+    depth = [n_swings] * n_feet
+    last: dict[int, tuple[FloatArray, int]] = {}  # blocked feet: costs before, their lo
     blocked = [""] * n_feet
-    win: list[tuple[float, float] | None] = [None] * n_feet
+    window: list[tuple[float, float] | None] = [None] * n_feet
     for j in range(n_swings):
-        dl, dh = d_lo[:, j], d_hi[:, j]
-        d_min, d_max = int(dl.min()), int(dh.max())
         lo = max(prev_lo + d_min, -lag_cells)
-        hi = prev_lo + prev.shape[1] - 1 + d_max
-        n_i, n_d = hi - lo + 1, d_max - d_min + 1
+        n_prev = prev.shape[1]
+        n_i = prev_lo + n_prev + d_max - lo
         if n_i <= 0:
-            for f in np.flatnonzero(alive).tolist():
-                last[f], blocked[f], alive[f] = (prev[f], prev_lo, j), "range", False
+            for f in range(n_feet):
+                if depth[f] == n_swings:
+                    last[f], blocked[f], depth[f] = (prev[f], prev_lo), "range", j
             break
-        # Row r (state i = lo + r) sees prev states i − d_max … i − d_min: a window of
-        # ``padded`` (prev with n_d infs either side); column c is the step d = d_max − c.
-        padded = np.full((n_feet, prev.shape[1] + 2 * n_d), np.inf)
-        padded[:, n_d : n_d + prev.shape[1]] = prev
+        # State i = lo + r sees prev states i − d_max … i − d_min: windows[f, c, r] is
+        # ``padded`` (prev with n_d infs either side) at the step of column c. The step
+        # axis is the middle one, so that numpy reduces it row by row (fast).
+        padded = np.empty((n_feet, n_prev + 2 * n_d))
+        padded.fill(np.inf)
+        padded[:, n_d : n_d + n_prev] = prev
+        s0, s1 = padded.strides
         start = lo - d_max - prev_lo + n_d
-        windows = sliding_window_view(padded, n_d, axis=1)[:, start : start + n_i]
-        d_col = d_max - np.arange(n_d)
-        in_range = (d_col >= dl[:, None]) & (d_col <= dh[:, None])
-        kernel = np.where(in_range, spec.step_weight * (d_col * h) ** 2, np.inf)
-        total = windows + kernel[:, None, :]
-        col = np.argmin(total, axis=2)
-        trans = np.take_along_axis(total, col[..., None], axis=2)[..., 0]
-        x = xy0[:, :1] + progress[:, j : j + 1] + (lo + np.arange(n_i)) * h  # (F, n_i)
-        ok = np.empty((n_feet, n_i, offsets.shape[1]), dtype=np.bool_)
-        for fmap, fs in by_map:
-            ok[fs] = _steppable(fmap, x[fs], y_cand[fs])
-        lat = np.take_along_axis(offsets, np.argmax(ok, axis=2), axis=1)
-        cost = trans + np.where(ok.any(axis=2), spec.lateral_weight * lat**2, np.inf)
+        windows = np.ndarray((n_feet, n_d, n_i), np.float64, padded, start * s1, (s0, s1, s1))
+        trans = (windows + kernels[:, j]).min(axis=1)  # (F, n_i)
+        x = x_nominal[:, j : j + 1] + (lo + np.arange(n_i)) * h  # (F, n_i)
+        if len(lookups) == 1:
+            ok = lookups[0].steppable(x)
+        else:
+            ok = np.empty((n_feet, n_i, offsets.shape[1]), dtype=np.bool_)
+            for lk in lookups:
+                ok[lk.feet] = lk.steppable(x[lk.feet])
+        first = ok.argmax(axis=2)  # the preferred steppable offset
+        cost = trans + np.where(ok.any(axis=2), lat_cost[rows_f, first], np.inf)
         finite = np.isfinite(cost)
-        for f in np.flatnonzero(alive & ~finite.any(axis=1)).tolist():
-            reach = np.isfinite(trans[f])
-            last[f], alive[f] = (prev[f], prev_lo, j), False
-            if not reach.any():
-                blocked[f] = "range"
-                continue
-            xw = x[f, reach]
-            win[f] = (float(xw.min()), float(xw.max()))
-            blocked[f] = "unknown" if _any_unknown(maps[f], xw, y_cand[f]) else "gap"
-        if not alive.any():
-            break
-        keep = np.flatnonzero(finite.any(axis=0))  # trim to the finite span
+        alive = finite.any(axis=1)
+        if not alive.all():
+            for f in range(n_feet):
+                if depth[f] == n_swings and not alive[f]:
+                    last[f], depth[f] = (prev[f], prev_lo), j
+                    blocked[f], window[f] = _diagnose(maps[f], trans[f], x[f], y_cand[f])
+            if n_swings not in depth:
+                break
+        keep = finite.any(axis=0).nonzero()[0]  # trim to the finite span
         a, b = int(keep[0]), int(keep[-1]) + 1
-        back.append((lo + a, (d_max - col)[:, a:b], lat[:, a:b]))
+        back.append(_Swing(lo, padded, start, kernels[:, j, :, 0], first))
         prev, prev_lo = cost[:, a:b], lo + a
-    for f in np.flatnonzero(alive).tolist():
-        last[f] = (prev[f], prev_lo, n_swings)
-    return [
-        _backtrack(f, xy0[f], float(y_line[f]), progress[f], h, *last[f], back, blocked[f], win[f])
-        for f in range(n_feet)
-    ]
+    for f in range(n_feet):
+        if depth[f] == n_swings:
+            last[f] = (prev[f], prev_lo)
+    xy, planned, cost_f, frontier = _backtrack(
+        h, d_max, xy0, y_line, offsets, x_nominal, back, depth, last
+    )
+    step = np.empty((n_feet, n_swings))
+    step[:, 0] = xy[:, 0, 0] - xy0[:, 0]
+    step[:, 1:] = xy[:, 1:, 0] - xy[:, :-1, 0]
+    return FeetSearch(
+        xy,
+        step,
+        xy[:, :, 1] - y_line[:, None],
+        planned,
+        cost_f,
+        tuple(blocked),
+        frontier,
+        tuple(window),
+    )
+
+
+def _diagnose(
+    fmap: FootholdMap, trans: FloatArray, x: FloatArray, y: FloatArray
+) -> tuple[str, tuple[float, float] | None]:
+    """Why a foot found no candidate at a swing: (block code, x-window it could reach)."""
+    reach = np.isfinite(trans)
+    if not reach.any():
+        return "range", None
+    xw = x[reach]
+    code = "unknown" if _any_unknown(fmap, xw, y) else "gap"
+    return code, (float(xw.min()), float(xw.max()))
+
+
+class _Swing(NamedTuple):
+    """What the backtrack needs of one swing: its lattice start ``lo``, the padded costs
+    before it and the window ``start`` (as in :func:`search_feet`), its step costs
+    ``kernel`` (F, n_d) and the chosen offset index per state ``first`` (F, n_i)."""
+
+    lo: int
+    padded: FloatArray
+    start: int
+    kernel: FloatArray
+    first: IntArray
 
 
 def _backtrack(
-    f: int,
-    xy0: FloatArray,
-    y_line: float,
-    progress: FloatArray,
     h: float,
-    last_cost: FloatArray,
-    last_lo: int,
-    depth: int,
-    back: list[tuple[int, IntArray, FloatArray]],
-    blocked: str,
-    window: tuple[float, float] | None,
-) -> FootSearch:
-    """Foot ``f``'s best sequence through the stored choices, from its costs
-    ``last_cost`` (lattice indices from ``last_lo``) after its ``depth`` planned swings,
-    then held."""
-    n_swings = progress.size
-    xy = np.empty((n_swings, 2))
-    planned = np.zeros(n_swings, dtype=np.bool_)
-    cost, frontier = 0.0, float(xy0[0])
-    if depth:
-        k = int(np.argmin(last_cost))
-        cost = float(last_cost[k])
-        idx = last_lo + k
-        reach = last_lo + np.flatnonzero(np.isfinite(last_cost))
-        frontier = float(xy0[0] + progress[depth - 1] + reach.max() * h)
-        for j in range(depth - 1, -1, -1):
-            lo, steps, lat = back[j]
-            xy[j] = (xy0[0] + progress[j] + idx * h, y_line + lat[f, idx - lo])
-            idx -= int(steps[f, idx - lo])
-        planned[:depth] = True
-    held = xy[depth - 1] if depth else xy0[:2]
-    xy[depth:] = held
-    prev_x = np.concatenate([[xy0[0]], xy[:-1, 0]])
-    step = xy[:, 0] - prev_x
-    step[~planned] = 0.0
-    return FootSearch(xy, step, xy[:, 1] - y_line, planned, cost, blocked, frontier, window)
+    d_max: int,
+    xy0: FloatArray,
+    y_line: FloatArray,
+    offsets: FloatArray,
+    x_nominal: FloatArray,
+    back: list[_Swing],
+    depth: list[int],
+    last: dict[int, tuple[FloatArray, int]],
+) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray]:
+    """Each foot's best sequence, from its best state after its ``depth`` planned swings
+    (``last``: the costs and their first lattice index there), back through the swings
+    (each state's best predecessor is found again from the stored costs: cheaper than
+    keeping an argmin of every state), then held on its last foothold: (touchdowns
+    (F, J, 2), planned (F, J), cost (F,), frontier x (F,))."""
+    n_feet, n_swings = x_nominal.shape
+    feet = np.arange(n_feet)
+    idx = np.zeros(n_feet, dtype=np.int64)
+    cost, frontier = np.zeros(n_feet), xy0[:, 0].copy()
+    for f in range(n_feet):
+        c, lo_f = last[f]
+        if depth[f]:
+            k = int(c.argmin())
+            idx[f], cost[f] = lo_f + k, float(c[k])
+            far = lo_f + int(np.isfinite(c).nonzero()[0][-1])
+            frontier[f] = float(x_nominal[f, depth[f] - 1]) + far * h
+    planned = np.arange(n_swings)[None, :] < np.array(depth)[:, None]
+    xy = np.empty((n_feet, n_swings, 2))
+    for j in range(len(back) - 1, -1, -1):
+        sw = back[j]
+        m = planned[:, j]
+        r = np.where(m, idx - sw.lo, 0)
+        xy[:, j, 0] = x_nominal[:, j] + idx * h
+        xy[:, j, 1] = y_line + offsets[feet, sw.first[feet, r]]
+        window = sw.padded[feet[:, None], sw.start + r[:, None] + np.arange(sw.kernel.shape[1])]
+        col = (window + sw.kernel).argmin(axis=1)
+        idx = np.where(m, idx - (d_max - col), idx)
+    for f in range(n_feet):  # held after the deepest planned swing
+        d = depth[f]
+        if d < n_swings:
+            xy[f, d:] = xy[f, d - 1] if d else xy0[f, :2]
+    return xy, planned, cost, frontier

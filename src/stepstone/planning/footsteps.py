@@ -53,7 +53,7 @@ from stepstone.library.step_lengths import MAX_STEP_M, SWING_LEGS
 from stepstone.perception.footholds import FootholdMap
 from stepstone.planning.footstep_search import (
     BLOCK_CODES,
-    FootSearch,
+    FeetSearch,
     SearchSpec,
     lateral_offsets,
     search_feet,
@@ -62,6 +62,7 @@ from stepstone.terrain.feasibility import DEFAULT_LATERAL_TOLERANCE_M
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
 LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 FIRST_SWINGS: tuple[str, ...] = ("FL+RR", "FR+RL")
 """Which pair swings first: SWING_LEGS[0] = (FL, RR) or SWING_LEGS[1] = (RL, FR)."""
@@ -84,6 +85,8 @@ class FootstepPlannerConfig:
             every row, and most of them need more than 4 cm somewhere.
         resolution_m: spacing of the candidate touchdowns along x (the step-length
             resolution), m. Allowed [0.001, 0.05], at most 1000 steps across the range.
+            Keep it at most the map's cell (1.25 cm by default), so that no cell along a
+            foot's line is skipped; finer costs time (``benchmarks/footstep_planner.py``).
         lateral_resolution_m: spacing of the lateral offsets, m. Allowed [0.001, 0.05].
         lookahead_steps_per_foot: swings planned per foot (the plan covers twice as many
             trot steps). Allowed [2, 8].
@@ -96,7 +99,7 @@ class FootstepPlannerConfig:
 
     step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
     lateral_limit_m: float = DEFAULT_LATERAL_TOLERANCE_M
-    resolution_m: float = 0.005
+    resolution_m: float = 0.01
     lateral_resolution_m: float = 0.01
     lookahead_steps_per_foot: int = 3
     step_weight: float = 1.0
@@ -158,8 +161,8 @@ class FootstepPlannerConfig:
         return 2 * self.lookahead_steps_per_foot
 
 
-def _frozen(a: ArrayLike, dtype: type[np.generic]) -> NDArray[Any]:
-    out = np.array(a, dtype=dtype)
+def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+    out = np.array(a)
     out.setflags(write=False)
     return out
 
@@ -281,6 +284,18 @@ def _as_nominal(nominal: ArrayLike, n_steps: int) -> FloatArray:
     return np.array(a)
 
 
+def _pattern(
+    first_swing: str, n_steps: int
+) -> tuple[tuple[tuple[int, int], ...], IntArray, IntArray]:
+    """For a first swing: the (left, right) legs of each step, and for each leg (FR, FL,
+    RR, RL) the steps it swings in (4, n_steps // 2) and its side in them (4,)."""
+    p0 = FIRST_SWINGS.index(first_swing)
+    legs = tuple(SWING_LEGS[(p0 + k) % 2] for k in range(n_steps))
+    ks = np.array([[k for k in range(n_steps) if leg in legs[k]] for leg in range(4)])
+    sides = np.array([legs[int(ks[leg, 0])].index(leg) for leg in range(4)])
+    return legs, ks, sides
+
+
 class FootstepPlanner:
     """Plans footholds on steppable terrain (module docstring); stateless between calls."""
 
@@ -298,6 +313,7 @@ class FootstepPlanner:
             lateral_weight=cfg.lateral_weight,
             max_lag_m=cfg.max_lag_m,
         )
+        self._pattern = {swing: _pattern(swing, cfg.n_steps) for swing in FIRST_SWINGS}
 
     def with_config(self, **changes: Any) -> FootstepPlanner:
         """A planner with some config fields changed."""
@@ -350,79 +366,66 @@ class FootstepPlanner:
                 raise SensorError(
                     f"foot_line_y_m={foot_line_y_m!r}: need 4 finite world y values, m"
                 )
-        p0 = FIRST_SWINGS.index(first_swing)
-        swing_legs = tuple(SWING_LEGS[(p0 + k) % 2] for k in range(n_steps))
-        targets = np.empty((n_steps, 2, 2))
-        steps = np.empty((n_steps, 2))
-        lateral = np.empty((n_steps, 2))
-        planned = np.empty((n_steps, 2), dtype=np.bool_)
-        feasible = np.empty(4, dtype=np.bool_)
-        frontier = np.empty(4)
-        blocked: list[str] = [""] * 4
-        reasons: list[str] = []
-        cost = 0.0
-        ks_leg = [[k for k in range(n_steps) if leg in swing_legs[k]] for leg in range(4)]
-        sides = np.array([swing_legs[ks[0]].index(leg) for leg, ks in enumerate(ks_leg)])
-        results = search_feet(
+        swing_legs, ks_leg, sides = self._pattern[first_swing]
+        r = search_feet(
             self._spec,
             (front_map, front_map, hind, hind),
             feet,
             lines,
             sides,
-            np.stack([nominal[ks, sides[leg]] for leg, ks in enumerate(ks_leg)]),
+            nominal[ks_leg, sides[:, None]],
         )
-        for leg, (ks, r) in enumerate(zip(ks_leg, results, strict=True)):
-            side = int(sides[leg])
-            targets[ks, side] = r.xy_world
-            steps[ks, side] = r.step_m
-            lateral[ks, side] = r.lateral_m
-            planned[ks, side] = r.planned
-            feasible[leg] = not r.blocked
-            frontier[leg] = r.frontier_x_m
-            blocked[leg] = r.blocked
-            cost += r.cost
-            if r.blocked:
-                reasons.append(self._reason(leg, r, feet[leg], ks))
-        assert all(code in BLOCK_CODES for code in blocked)
+        targets = np.empty((n_steps, 2, 2))
+        steps = np.empty((n_steps, 2))
+        lateral = np.empty((n_steps, 2))
+        planned = np.empty((n_steps, 2), dtype=np.bool_)
+        rows, cols = ks_leg, sides[:, None]  # leg f's swing j is step rows[f, j], side f
+        targets[rows, cols] = r.xy_world
+        steps[rows, cols] = r.step_m
+        lateral[rows, cols] = r.lateral_m
+        planned[rows, cols] = r.planned
+        assert all(code in BLOCK_CODES for code in r.blocked)
+        reasons = [self._reason(leg, r, feet[leg], rows[leg]) for leg in range(4) if r.blocked[leg]]
         return FootstepPlan(
             first_swing=first_swing,
             swing_legs=swing_legs,
-            step_lengths_m=_frozen(steps, np.float64),
-            targets_world=_frozen(targets, np.float64),
-            lateral_offsets_m=_frozen(lateral, np.float64),
-            nominal_steps_m=_frozen(nominal, np.float64),
-            planned=_frozen(planned, np.bool_),
-            foot_feasible=_frozen(feasible, np.bool_),
-            foot_blocked=tuple(blocked),
-            foot_frontier_x_m=_frozen(frontier, np.float64),
-            feasible=bool(feasible.all()),
+            step_lengths_m=_frozen(steps),
+            targets_world=_frozen(targets),
+            lateral_offsets_m=_frozen(lateral),
+            nominal_steps_m=_frozen(nominal),
+            planned=_frozen(planned),
+            foot_feasible=_frozen(np.array([not code for code in r.blocked])),
+            foot_blocked=r.blocked,
+            foot_frontier_x_m=_frozen(r.frontier_x_m),
+            feasible=not reasons,
             reason=" ".join(reasons),
-            cost=cost,
+            cost=float(r.cost.sum()),
         )
 
-    def _reason(self, leg: int, r: FootSearch, xy0: FloatArray, ks: list[int]) -> str:
+    def _reason(self, leg: int, r: FeetSearch, xy0: FloatArray, ks: IntArray) -> str:
         """One sentence on why a leg is blocked."""
         cfg = self.config
-        j = int(r.planned.sum())
+        j = int(r.planned[leg].sum())
         where = f"at its swing {j + 1} of {len(ks)} (trot step {ks[j]})"
         head = f"{LEG_NAMES[leg]} (lift-off x={xy0[0]:.3f} m) is blocked {where}:"
         lo, hi = cfg.step_range_m
-        if r.blocked == "range":
+        if r.blocked[leg] == "range":
             return (
                 f"{head} even steps of {hi:g} m fall more than max_lag_m={cfg.max_lag_m:g} m "
                 "behind the nominal steps (the nominal outruns the step range)."
             )
-        assert r.window_x_m is not None
-        w0, w1 = r.window_x_m
+        window = r.window_x_m[leg]
+        assert window is not None
+        w0, w1 = window
         band = f"|lateral| ≤ {cfg.lateral_limit_m:g} m"
-        if r.blocked == "unknown":
+        if r.blocked[leg] == "unknown":
             return (
                 f"{head} the footholds it could reach (x {w0:.3f}–{w1:.3f} m, {band}) are "
                 "not all known to the map (unseen or off the map): stop, do not step blind."
             )
         return (
             f"{head} no steppable foothold at x {w0:.3f}–{w1:.3f} m ({band}) and the "
-            f"steppable terrain it reaches ends at x={r.frontier_x_m:.3f} m: a gap wider "
+            f"steppable terrain it reaches ends at x={r.frontier_x_m[leg]:.3f} m: a gap wider "
             f"than the largest step {hi:g} m (step range [{lo:g}, {hi:g}] m, "
             f"max_lag_m={cfg.max_lag_m:g} m)."
         )
