@@ -1,12 +1,12 @@
-"""Footstep planner: steppable footholds nearest the nominal (against a brute-force search),
-look-ahead before gaps, lateral adjustment, infeasibility with reasons, bad inputs, and
-walks over seeded courses on oracle maps checked against the course-feasibility oracle."""
+"""Footstep planner on hand-made maps: steppable footholds nearest the nominal (against a
+brute-force search), look-ahead before a gap, lateral adjustment, infeasibility with its
+reasons, the library interface, bad inputs. Walks over seeded courses:
+``test_footstep_walks.py``."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -14,62 +14,18 @@ import pytest
 from stepstone.errors import ConfigError, SensorError, StepstoneError
 from stepstone.library import GaitLibrary, LibraryGrid
 from stepstone.library.step_lengths import SWING_LEGS
-from stepstone.perception.footholds import FootholdMap
-from stepstone.perception.grid import GridGeometry
-from stepstone.perception.oracle import oracle_foothold_map
-from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner, FootstepPlannerConfig
-from stepstone.terrain import (
-    NOMINAL_FOOT_Y_M,
-    Terrain,
-    TerrainConfig,
-    course_feasibility,
-    make_terrain,
+from stepstone.planning.footsteps import FootstepPlanner, FootstepPlannerConfig
+from tests.planning.footstep_cases import (
+    FEET0,
+    LINES,
+    RES,
+    Y,
+    assert_planned_steppable,
+    brute_force,
+    random_map,
+    rect_map,
+    strips,
 )
-
-Y = NOMINAL_FOOT_Y_M
-LINES = np.array([-Y, Y, -Y, Y])  # FR, FL, RR, RL foot lines
-RES = 0.01  # hand-made maps' cell, m
-Rect = tuple[float, float, float, float]  # x0, x1, y0, y1 (cell centres inside count)
-
-
-def rect_map(
-    steppable: list[Rect],
-    unknown: tuple[Rect, ...] = (),
-    x_range: tuple[float, float] = (-1.0, 3.0),
-) -> FootholdMap:
-    """A map of RES cells over x_range × [-0.5, 0.5]: steppable where a cell centre lies in
-    a ``steppable`` rectangle, height 0 there and -0.2 (the pit) elsewhere, NaN (unknown,
-    not steppable) in ``unknown`` rectangles."""
-    nx = round((x_range[1] - x_range[0]) / RES)
-    g = GridGeometry((x_range[0], -0.5), RES, (nx, round(1.0 / RES)))
-    c = g.centers_xy()
-
-    def inside(rects: list[Rect]) -> np.ndarray:
-        out = np.zeros(g.shape, dtype=bool)
-        for x0, x1, y0, y1 in rects:
-            out |= (c[..., 0] >= x0) & (c[..., 0] <= x1) & (c[..., 1] >= y0) & (c[..., 1] <= y1)
-        return out
-
-    ok, unk = inside(steppable), inside(list(unknown))
-    height = np.where(ok, 0.0, -0.2)
-    height[unk] = np.nan
-    return FootholdMap(g, ok & ~unk, height)
-
-
-def strips(*intervals: tuple[float, float]) -> FootholdMap:
-    """Steppable x-intervals across the whole width."""
-    return rect_map([(a, b, -0.5, 0.5) for a, b in intervals])
-
-
-FEET0 = np.array([[0.0, -Y], [0.0, Y], [0.0, -Y], [0.0, Y]])  # every foot at x = 0
-
-
-def assert_planned_steppable(plan: FootstepPlan, front: FootholdMap, hind: FootholdMap) -> None:
-    for k, legs in enumerate(plan.swing_legs):
-        for side, leg in enumerate(legs):
-            if plan.planned[k, side]:
-                fmap = front if leg < 2 else hind
-                assert fmap.is_steppable(plan.targets_world[k, side]), (k, leg)
 
 
 # ----------------------------------------------------------------------- nominal
@@ -117,53 +73,6 @@ def test_the_first_foothold_is_the_steppable_one_nearest_the_nominal(
 
 
 # ------------------------------------------------------------------ brute force
-def brute_force(
-    cfg: FootstepPlannerConfig,
-    fmap: FootholdMap,
-    xy0: np.ndarray,
-    y_line: float,
-    nominal: np.ndarray,
-) -> float:
-    """Least cost over every sequence of candidate swings (steps n + d·h within the
-    range, offsets k·δ within the limit) that lands on steppable cells and never falls
-    more than max_lag_m behind the nominal progression; inf if there is none."""
-    h, (lo, hi) = cfg.resolution_m, cfg.step_range_m
-    n_o = math.floor(cfg.lateral_limit_m / cfg.lateral_resolution_m + 1e-9)
-    offsets = np.arange(-n_o, n_o + 1) * cfg.lateral_resolution_m
-    per_swing = []
-    for n in nominal:
-        d = np.arange(math.ceil((lo - n) / h - 1e-9), math.floor((hi - n) / h + 1e-9) + 1)
-        per_swing.append([(n + di * h, o) for di in d for o in offsets])
-    grids = np.meshgrid(*[np.arange(len(c)) for c in per_swing], indexing="ij")
-    combos = np.stack(
-        [np.asarray(c)[g.ravel()] for c, g in zip(per_swing, grids, strict=True)], axis=1
-    )  # (C, J, 2): step, offset
-    x = xy0[0] + np.cumsum(combos[:, :, 0], axis=1)
-    pts = np.stack([x, y_line + combos[:, :, 1]], axis=-1)
-    ok = fmap.is_steppable(pts).all(axis=1)
-    ok &= (x >= xy0[0] + np.cumsum(nominal) - cfg.max_lag_m - 1e-9).all(axis=1)
-    cost = cfg.step_weight * ((combos[:, :, 0] - nominal) ** 2).sum(axis=1)
-    cost += cfg.lateral_weight * (combos[:, :, 1] ** 2).sum(axis=1)
-    return float(cost[ok].min()) if ok.any() else math.inf
-
-
-def random_map(rng: np.random.Generator) -> FootholdMap:
-    """Random stones: x-intervals across the width, some narrowed laterally."""
-    rects: list[Rect] = [(-1.0, 0.02, -0.5, 0.5)]
-    x = 0.02
-    while x < 1.5:
-        x0 = x + rng.uniform(0.02, 0.24)
-        x1 = x0 + rng.uniform(0.0, 0.1)
-        if rng.random() < 0.5:
-            rects.append((x0, x1, -0.5, 0.5))
-        else:  # only a lateral strip near each line
-            for sign in (-1.0, 1.0):
-                c = sign * Y + rng.uniform(-0.04, 0.04)
-                rects.append((x0, x1, c - 0.01, c + 0.01))
-        x = x1
-    return rect_map(rects)
-
-
 @pytest.mark.parametrize("lookahead", [2, 3])
 def test_the_plan_is_the_brute_force_optimum_on_random_maps(lookahead: int) -> None:
     cfg = FootstepPlannerConfig(
@@ -288,119 +197,6 @@ def test_lateral_adjustment_onto_a_stone_off_the_foot_line() -> None:
     assert_planned_steppable(plan, fmap, fmap)
     narrow = planner.with_config(lateral_limit_m=0.01)
     assert narrow.plan(FEET0, "FL+RR", 0.15, fmap, foot_line_y_m=LINES).blocked == "gap"
-
-
-# ----------------------------------------------------------------------- walks
-class Walk(NamedTuple):
-    reached: bool
-    touchdowns: list[np.ndarray]  # (2,) world xy of each executed touchdown
-    steps: list[np.ndarray]  # (2,) (left, right) step lengths executed
-    last: FootstepPlan
-
-
-def walk(terrain: Terrain, planner: FootstepPlanner, nominal: float = 0.15) -> Walk:
-    """Feet from the nominal stance, the planner fed its own footholds step after step
-    with one oracle map (front and hind), until every foot is on the goal platform or
-    the plan is infeasible."""
-    x0, x1, _, _ = terrain.bounds_xy()
-    g = GridGeometry.around((0.5 * (x0 + x1), 0.0), (x1 - x0 + 0.4, 1.2), 0.0125)
-    fmap = oracle_foothold_map(terrain, g, margin_m=0.05)
-    feet = np.array([[0.183, -Y], [0.183, Y], [-0.183, -Y], [-0.183, Y]])
-    swing = "FL+RR"
-    touchdowns: list[np.ndarray] = []
-    steps: list[np.ndarray] = []
-    plan = None
-    for _ in range(200):
-        if np.all(feet[:, 0] >= terrain.goal_x + 0.05):
-            assert plan is not None
-            return Walk(True, touchdowns, steps, plan)
-        plan = planner.plan(feet, swing, nominal, fmap, fmap, foot_line_y_m=LINES)
-        if not plan.feasible:
-            return Walk(False, touchdowns, steps, plan)
-        for side, leg in enumerate(plan.next_legs):
-            feet[leg] = plan.next_targets_world[side]
-            touchdowns.append(feet[leg].copy())
-        steps.append(plan.l0.copy())
-        swing = "FR+RL" if swing == "FL+RR" else "FL+RR"
-    raise AssertionError("the walk neither reached the goal nor stopped")
-
-
-def assert_touchdowns_keep_the_margin(
-    terrain: Terrain, w: Walk, cfg: FootstepPlannerConfig
-) -> None:
-    if not w.touchdowns:
-        return
-    pts = np.array(w.touchdowns)
-    # a cell is steppable when its centre keeps 5 cm: any point of it keeps 5 cm − h/√2
-    assert terrain.is_steppable(pts, margin_m=0.05 - 0.0125 / math.sqrt(2) - 1e-9).all()
-    s = np.array(w.steps)
-    assert s.min() >= cfg.step_range_m[0] - 1e-9 and s.max() <= cfg.step_range_m[1] + 1e-9
-
-
-@pytest.mark.parametrize(
-    ("seed", "gaps", "step_max"),
-    [(0, (0.07, 0.18), 0.3), (1, (0.07, 0.18), 0.3), (2, (0.05, 0.09), 0.2)],
-)
-def test_a_walk_crosses_a_crossable_aligned_course(
-    seed: int, gaps: tuple[float, float], step_max: float
-) -> None:
-    terrain = make_terrain(
-        TerrainConfig(kind="aligned", seed=seed, gap_min_m=gaps[0], gap_max_m=gaps[1])
-    )
-    cfg = FootstepPlannerConfig(step_range_m=(-0.2, step_max))
-    oracle = course_feasibility(terrain, max_swing_m=step_max)
-    assert oracle.crossable and oracle.required_swing_m < step_max - 0.015
-    w = walk(terrain, FootstepPlanner(cfg))
-    assert w.reached, w.last.reason
-    assert_touchdowns_keep_the_margin(terrain, w, cfg)
-
-
-@pytest.mark.parametrize("seed", [0, 3])
-def test_on_default_gaps_the_paper_range_stops_where_the_feasibility_oracle_says(
-    seed: int,
-) -> None:
-    terrain = make_terrain(TerrainConfig(kind="aligned", seed=seed))
-    oracle = course_feasibility(terrain, max_swing_m=0.2)
-    assert not oracle.crossable and oracle.required_swing_m > 0.22
-    cfg = FootstepPlannerConfig()  # the paper's grid: steps up to 0.2 m
-    w = walk(terrain, FootstepPlanner(cfg))
-    assert not w.reached and w.last.blocked == "gap"
-    assert_touchdowns_keep_the_margin(terrain, w, cfg)
-    # the first blocked leg is a front leg stuck at the oracle's first too-long swing
-    leg = int(np.flatnonzero(~w.last.foot_feasible)[0])
-    assert leg in (0, 1)
-    line = oracle.line(("FR", "FL")[leg])
-    assert line.blocking_swing_x_m is not None
-    lift_off, touchdown = line.blocking_swing_x_m
-    assert w.last.foot_frontier_x_m[leg] == pytest.approx(lift_off, abs=0.0125 + 0.005)
-    assert touchdown - lift_off > cfg.step_range_m[1]
-
-
-def test_a_random_course_needs_lateral_adjustment_and_gets_it() -> None:
-    terrain = make_terrain(TerrainConfig(kind="random", seed=0))
-    assert not course_feasibility(terrain, max_swing_m=0.3, lateral_tolerance_m=0.03).crossable
-    oracle = course_feasibility(terrain, max_swing_m=0.3, lateral_tolerance_m=0.06)
-    assert oracle.crossable and oracle.required_swing_m < 0.285
-    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.3))
-    w = walk(terrain, FootstepPlanner(cfg))
-    assert w.reached, w.last.reason
-    assert_touchdowns_keep_the_margin(terrain, w, cfg)
-    lateral = np.abs(np.array(w.touchdowns)[:, 1]) - Y
-    assert np.abs(lateral).max() > 0.03
-    assert np.abs(lateral).max() <= cfg.lateral_limit_m + 1e-9
-    narrow = walk(terrain, FootstepPlanner(dataclasses.replace(cfg, lateral_limit_m=0.03)))
-    assert not narrow.reached and narrow.last.blocked == "gap"
-
-
-def test_a_staggered_course_is_crossed_with_different_left_and_right_steps() -> None:
-    terrain = make_terrain(TerrainConfig(kind="staggered", seed=5))
-    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.3))
-    assert course_feasibility(terrain, max_swing_m=0.285).crossable
-    w = walk(terrain, FootstepPlanner(cfg))
-    assert w.reached, w.last.reason
-    assert_touchdowns_keep_the_margin(terrain, w, cfg)
-    s = np.array(w.steps)
-    assert np.abs(s[:, 0] - s[:, 1]).max() > 0.02
 
 
 # ---------------------------------------------------------------- interfaces

@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.perception.footholds import FootholdMap
+from stepstone.planning.footstep_maps import MaskLookup, any_unknown, feet_by_map
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -105,54 +106,6 @@ def lateral_offsets(limit_m: float, resolution_m: float) -> FloatArray:
     return np.stack([left, right])
 
 
-class _Lookup:
-    """Steppable-mask lookups of a group of feet (``feet``, a slice or index array) on one
-    map: the cells of the points (x[f, a], y[f, b]) as in :meth:`GridGeometry.cell_index`,
-    the y part (fixed over the swings) computed once."""
-
-    def __init__(self, fmap: FootholdMap, feet: slice | IntArray, y: FloatArray) -> None:
-        g = fmap.geometry
-        self.mask, self.feet = fmap.steppable.ravel(), feet
-        self.h, self.ox, (self.nx, self.ny) = g.resolution_m, g.origin_xy[0], g.shape
-        iy = np.floor((y - g.origin_xy[1]) / g.resolution_m).astype(np.int64)
-        self.iy = np.minimum(np.maximum(iy, 0), self.ny - 1)[:, None, :]
-        self.in_y = ((iy >= 0) & (iy < self.ny))[:, None, :]
-
-    def steppable(self, x: FloatArray) -> BoolArray:
-        """(feet, A, B) whether each point is steppable (False off the grid)."""
-        ix = np.floor((x - self.ox) / self.h).astype(np.int64)
-        in_x = (ix >= 0) & (ix < self.nx)
-        np.minimum(np.maximum(ix, 0, out=ix), self.nx - 1, out=ix)
-        ix *= self.ny
-        out: BoolArray = self.mask.take(ix[:, :, None] + self.iy)
-        out &= in_x[:, :, None]
-        out &= self.in_y
-        return out
-
-
-def _any_unknown(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> bool:
-    """Whether any (x[a], y[b]) is off the map's grid or on a cell of unknown height."""
-    g = fmap.geometry
-    h, (ox, oy), (nx, ny) = g.resolution_m, g.origin_xy, g.shape
-    ix = np.floor((x - ox) / h).astype(np.int64)
-    iy = np.floor((y - oy) / h).astype(np.int64)
-    if ix.min() < 0 or ix.max() >= nx or iy.min() < 0 or iy.max() >= ny:
-        return True
-    return bool(np.isnan(fmap.height[ix[:, None], iy[None, :]]).any())
-
-
-def _groups(maps: Sequence[FootholdMap]) -> list[tuple[FootholdMap, slice | IntArray]]:
-    """The feet on each distinct map (by identity): a slice where they are contiguous."""
-    groups: dict[int, list[int]] = {}
-    for f, m in enumerate(maps):
-        groups.setdefault(id(m), []).append(f)
-    out: list[tuple[FootholdMap, slice | IntArray]] = []
-    for fs in groups.values():
-        contiguous = fs == list(range(fs[0], fs[-1] + 1))
-        out.append((maps[fs[0]], slice(fs[0], fs[-1] + 1) if contiguous else np.array(fs)))
-    return out
-
-
 def search_feet(
     spec: SearchSpec,
     maps: Sequence[FootholdMap],
@@ -180,7 +133,7 @@ def search_feet(
     in_range = (d_col >= d_lo[:, :, None]) & (d_col <= d_hi[:, :, None])  # (F, J, n_d)
     kernels = np.where(in_range, spec.step_weight * (d_col * h) ** 2, np.inf)[..., None]
     x_nominal = xy0[:, :1] + np.cumsum(nominal_m, axis=1)  # (F, J)
-    lookups = [_Lookup(m, fs, y_cand[fs]) for m, fs in _groups(maps)]
+    lookups = [MaskLookup(m, fs, y_cand[fs]) for m, fs in feet_by_map(maps)]
 
     prev, prev_lo = np.zeros((n_feet, 1)), 0
     back: list[_Swing] = []
@@ -200,8 +153,7 @@ def search_feet(
         # State i = lo + r sees prev states i − d_max … i − d_min: windows[f, c, r] is
         # ``padded`` (prev with n_d infs either side) at the step of column c. The step
         # axis is the middle one, so that numpy reduces it row by row (fast).
-        padded = np.empty((n_feet, n_prev + 2 * n_d))
-        padded.fill(np.inf)
+        padded = np.full((n_feet, n_prev + 2 * n_d), np.inf)
         padded[:, n_d : n_d + n_prev] = prev
         s0, s1 = padded.strides
         start = lo - d_max - prev_lo + n_d
@@ -235,19 +187,9 @@ def search_feet(
     xy, planned, cost_f, frontier = _backtrack(
         h, d_max, xy0, y_line, offsets, x_nominal, back, depth, last
     )
-    step = np.empty((n_feet, n_swings))
-    step[:, 0] = xy[:, 0, 0] - xy0[:, 0]
-    step[:, 1:] = xy[:, 1:, 0] - xy[:, :-1, 0]
-    return FeetSearch(
-        xy,
-        step,
-        xy[:, :, 1] - y_line[:, None],
-        planned,
-        cost_f,
-        tuple(blocked),
-        frontier,
-        tuple(window),
-    )
+    step = xy[:, :, 0] - np.concatenate([xy0[:, :1], xy[:, :-1, 0]], axis=1)
+    lateral = xy[:, :, 1] - y_line[:, None]
+    return FeetSearch(xy, step, lateral, planned, cost_f, tuple(blocked), frontier, tuple(window))
 
 
 def _diagnose(
@@ -258,8 +200,7 @@ def _diagnose(
     if not reach.any():
         return "range", None
     xw = x[reach]
-    code = "unknown" if _any_unknown(fmap, xw, y) else "gap"
-    return code, (float(xw.min()), float(xw.max()))
+    return "unknown" if any_unknown(fmap, xw, y) else "gap", (float(xw.min()), float(xw.max()))
 
 
 class _Swing(NamedTuple):

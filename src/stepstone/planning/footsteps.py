@@ -15,15 +15,18 @@ first_swing=plan.first_swing)``. The robot walks along world +x (the courses' di
 lateral offsets are in world y, from each foot's *line* (its nominal y; default the
 foot's current y). They go to the swing targets only: the library's gaits keep y.
 
-Algorithm (:mod:`stepstone.planning.footstep_search`): the feet are planned one by one,
-each by an exact dynamic programme over a lattice of candidate touchdowns along its line
-(spacing ``resolution_m``; lateral offsets every ``lateral_resolution_m`` up to
-``lateral_limit_m``) minimising Σ w_s (s_k − s_nominal,k)² + w_lat lateral_k² over its
-look-ahead, subject to every s_k in ``step_range_m``, every touchdown on a steppable cell
-of its map (front legs ``front_map``, hind legs ``hind_map``: the map's memory), and the
-foot never more than ``max_lag_m`` behind where the nominal steps would have put it. The
-masks already keep the edge margin, so a plan never lands outside the mask. The feet are
-independent (the library's gaits take any (l0, l1) in range): the cost is the sum.
+Algorithm (:mod:`stepstone.planning.footstep_search`): each foot by an exact dynamic
+programme over a lattice of candidate touchdowns along its line (spacing
+``resolution_m``, anchored so that the nominal steps are on it; lateral offsets every
+``lateral_resolution_m`` up to ``lateral_limit_m``) minimising
+Σ_k w_s (s_k − s_nominal,k)² + w_lat lateral_k² over its look-ahead, subject to every s_k
+in ``step_range_m``, every touchdown on a steppable cell of its map (front legs
+``front_map``, hind legs ``hind_map``: the map's memory), and the foot never more than
+``max_lag_m`` behind where the nominal steps would have put it. The masks already keep
+the edge margin, so a plan never lands outside the mask. The feet are independent (the
+library's gaits take any (l0, l1) in range; the four are searched together, batched):
+the plan's cost is the sum. Not modelled: collisions between feet, and reach limits of
+the legs beyond the step range and the lag bound.
 
 A foot that cannot keep within ``max_lag_m`` of its nominal progression over the look-ahead
 is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
@@ -35,20 +38,32 @@ targets are still steppable: the best footholds up to where it is blocked, then 
 progression over the look-ahead is shorter than ``max_lag_m`` (a very slow command),
 marking time in front of a gap still counts as feasible (the plan's step lengths are 0).
 
-Performance: about 0.5 ms per plan at the defaults (``benchmarks/footstep_planner.py``).
+Use in the closed loop (the stack wires it; a sketch)::
+
+    planner = FootstepPlanner(FootstepPlannerConfig.from_library(library))
+    plan = planner.plan(p_feet_world, first_swing, nominal_steps_m, front_map, hind_map,
+                        foot_line_y_m=hip_lines_y)
+    if not plan.feasible:        # plan.blocked, plan.reason: stop on the current stones
+        ...
+    gait = library.query(plan.l0, plan.l1, first_swing=plan.first_swing).gait
+    targets = plan.next_targets_world   # swing targets (left, right); z: map.height_at
+
+Re-plan at every touchdown (``first_swing`` alternates) or every MPC cycle (a swinging
+foot passed at its lift-off foothold: on an unchanged map the targets stay put).
+
+Performance (``benchmarks/footstep_planner.py``): a plan is a few hundred small numpy
+operations, about 1–2 ms of CPU on this project's shared 2-core machine at the defaults.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stepstone.errors import ConfigError, SensorError, check_choice, check_range
-from stepstone.library.grid import PAPER_VALUES_M, LibraryGrid
+from stepstone.errors import ConfigError, SensorError, check_choice
 from stepstone.library.step_lengths import MAX_STEP_M, SWING_LEGS
 from stepstone.perception.footholds import FootholdMap
 from stepstone.planning.footstep_search import (
@@ -58,198 +73,31 @@ from stepstone.planning.footstep_search import (
     lateral_offsets,
     search_feet,
 )
-from stepstone.terrain.feasibility import DEFAULT_LATERAL_TOLERANCE_M
+from stepstone.planning.footstep_types import (
+    DEFAULT_STEP_RANGE_M,
+    FIRST_SWINGS,
+    LEG_NAMES,
+    FootstepPlan,
+    FootstepPlannerConfig,
+)
+
+__all__ = [
+    "DEFAULT_STEP_RANGE_M",
+    "FIRST_SWINGS",
+    "LEG_NAMES",
+    "FootstepPlan",
+    "FootstepPlanner",
+    "FootstepPlannerConfig",
+]
 
 FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
-LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
-FIRST_SWINGS: tuple[str, ...] = ("FL+RR", "FR+RL")
-"""Which pair swings first: SWING_LEGS[0] = (FL, RR) or SWING_LEGS[1] = (RL, FR)."""
-DEFAULT_STEP_RANGE_M: tuple[float, float] = (min(PAPER_VALUES_M), max(PAPER_VALUES_M))
-"""The step range of the default library grid, m (a planner for another library takes its
-range with :meth:`FootstepPlannerConfig.from_grid`)."""
-_MAX_CANDIDATES = 1000
-
-
-@dataclass(frozen=True)
-class FootstepPlannerConfig:
-    """Parameters of :class:`FootstepPlanner` (lengths in m, weights in 1/m²).
-
-    Attributes:
-        step_range_m: (min, max) step length of one swing, m — the library's grid range
-            (:meth:`from_grid`, :meth:`from_library`); min < max, max > 0, |·| ≤ 0.4.
-        lateral_limit_m: largest lateral offset of a touchdown from its foot's line, m.
-            Allowed [0, 0.15]. Default: the course-feasibility oracle's lateral tolerance
-            (6 cm): random courses keep a foothold within 5.7 cm of the foot lines in
-            every row, and most of them need more than 4 cm somewhere.
-        resolution_m: spacing of the candidate touchdowns along x (the step-length
-            resolution), m. Allowed [0.001, 0.05], at most 1000 steps across the range.
-            Keep it at most the map's cell (1.25 cm by default), so that no cell along a
-            foot's line is skipped; finer costs time (``benchmarks/footstep_planner.py``).
-        lateral_resolution_m: spacing of the lateral offsets, m. Allowed [0.001, 0.05].
-        lookahead_steps_per_foot: swings planned per foot (the plan covers twice as many
-            trot steps). Allowed [2, 8].
-        step_weight: weight of (s − s_nominal)², 1/m². Allowed (0, 1e6].
-        lateral_weight: weight of lateral², 1/m². Allowed [0, 1e6].
-        max_lag_m: how far a foot may fall behind its nominal progression (lift-off x
-            plus the nominal step lengths so far) before the way ahead counts as blocked,
-            m. Allowed [0, 2].
-    """
-
-    step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
-    lateral_limit_m: float = DEFAULT_LATERAL_TOLERANCE_M
-    resolution_m: float = 0.01
-    lateral_resolution_m: float = 0.01
-    lookahead_steps_per_foot: int = 3
-    step_weight: float = 1.0
-    lateral_weight: float = 4.0
-    max_lag_m: float = 0.2
-
-    def __post_init__(self) -> None:
-        try:
-            lo, hi = (float(v) for v in self.step_range_m)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"step_range_m={self.step_range_m!r}: need (min, max) step lengths in m"
-            ) from None
-        if (
-            not (math.isfinite(lo) and math.isfinite(hi) and -MAX_STEP_M <= lo < hi <= MAX_STEP_M)
-            or not hi > 0.0
-        ):
-            raise ConfigError(
-                f"step_range_m={self.step_range_m!r}: need finite min < max in "
-                f"[−{MAX_STEP_M}, {MAX_STEP_M}] m with max > 0"
-            )
-        object.__setattr__(self, "step_range_m", (lo, hi))
-        check_range("lateral_limit_m", self.lateral_limit_m, 0.0, 0.15)
-        check_range("resolution_m", self.resolution_m, 0.001, 0.05)
-        check_range("lateral_resolution_m", self.lateral_resolution_m, 0.001, 0.05)
-        n = self.lookahead_steps_per_foot
-        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 8:
-            raise ConfigError(f"lookahead_steps_per_foot={n!r}: allowed integers in [2, 8]")
-        check_range("step_weight", self.step_weight, 1e-12, 1e6)
-        check_range("lateral_weight", self.lateral_weight, 0.0, 1e6)
-        check_range("max_lag_m", self.max_lag_m, 0.0, 2.0)
-        if (hi - lo) / self.resolution_m > _MAX_CANDIDATES:
-            raise ConfigError(
-                f"resolution_m={self.resolution_m!r} gives more than {_MAX_CANDIDATES} step "
-                f"lengths across step_range_m={self.step_range_m!r}: choose a coarser one"
-            )
-
-    @classmethod
-    def from_grid(cls, grid: LibraryGrid, **overrides: Any) -> FootstepPlannerConfig:
-        """A config whose step range is the grid's [min L, max L] (the library never
-        extrapolates), other fields from ``overrides`` or the defaults."""
-        if not isinstance(grid, LibraryGrid):
-            raise ConfigError(f"grid must be a LibraryGrid, got {type(grid).__name__}")
-        names = {f.name for f in fields(cls)} - {"step_range_m"}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ConfigError(f"unknown FootstepPlannerConfig fields {unknown}")
-        v = grid.values
-        return cls(step_range_m=(float(v[0]), float(v[-1])), **overrides)
-
-    @classmethod
-    def from_library(cls, library: Any, **overrides: Any) -> FootstepPlannerConfig:
-        """:meth:`from_grid` of a :class:`~stepstone.library.GaitLibrary`'s grid."""
-        return cls.from_grid(library.grid, **overrides)
-
-    @property
-    def n_steps(self) -> int:
-        """Trot steps the plan covers (two per foot-swing of the look-ahead)."""
-        return 2 * self.lookahead_steps_per_foot
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
-    out = np.array(a)
-    out.setflags(write=False)
-    return out
-
-
-@dataclass(frozen=True)
-class FootstepPlan:
-    """The planner's answer over ``n_steps`` trot steps k = 0 … n_steps − 1 (arrays
-    read-only; lengths in m, positions world xy).
-
-    Attributes:
-        first_swing: the pair of step 0, "FL+RR" or "FR+RL" (pass it to
-            :meth:`GaitLibrary.query` with ``l0``, ``l1``).
-        swing_legs: (left leg, right leg) swinging in each step (FR=0, FL=1, RR=2, RL=3).
-        step_lengths_m: (n_steps, 2) (left, right) x step length of each step, m.
-        targets_world: (n_steps, 2, 2) touchdown xy of (left, right) in each step, m.
-        lateral_offsets_m: (n_steps, 2) touchdown y minus the foot's line y, m.
-        nominal_steps_m: (n_steps, 2) the nominal step lengths planned against, m.
-        planned: (n_steps, 2) the touchdown is a chosen steppable foothold (False: the
-            foot is blocked before it and held, step length 0).
-        foot_feasible: (4,) per leg, a steppable sequence over its whole look-ahead exists.
-        foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
-        foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
-            within its look-ahead (for a blocked leg: where the steppable terrain it can
-            reach ends), m.
-        feasible: every leg feasible.
-        reason: "" when feasible, else one sentence per blocked leg.
-        cost: the objective Σ w_s (s − s_nominal)² + w_lat lateral² of the planned steps.
-    """
-
-    first_swing: str
-    swing_legs: tuple[tuple[int, int], ...]
-    step_lengths_m: FloatArray
-    targets_world: FloatArray
-    lateral_offsets_m: FloatArray
-    nominal_steps_m: FloatArray
-    planned: BoolArray
-    foot_feasible: BoolArray
-    foot_blocked: tuple[str, ...]
-    foot_frontier_x_m: FloatArray
-    feasible: bool
-    reason: str
-    cost: float
-
-    @property
-    def n_steps(self) -> int:
-        """Number of trot steps planned."""
-        return len(self.swing_legs)
-
-    @property
-    def l0(self) -> FloatArray:
-        """(left, right) step lengths of the next step, m: the library's l0."""
-        return self.step_lengths_m[0]
-
-    @property
-    def l1(self) -> FloatArray:
-        """(left, right) step lengths of the step after, m: the library's l1."""
-        return self.step_lengths_m[1]
-
-    @property
-    def next_legs(self) -> tuple[int, int]:
-        """(left, right) legs of the next step."""
-        return self.swing_legs[0]
-
-    @property
-    def next_targets_world(self) -> FloatArray:
-        """(2, 2) touchdown xy of the next step's (left, right) foot, m."""
-        return self.targets_world[0]
-
-    @property
-    def blocked(self) -> str:
-        """ "" when feasible, else "unknown" if some leg is blocked by unseen terrain, else
-        "gap" or "range"."""
-        codes = set(self.foot_blocked) - {""}
-        for code in ("unknown", "gap", "range"):
-            if code in codes:
-                return code
-        return ""
-
-    def footholds_by_leg(self) -> FloatArray:
-        """(4, n_steps // 2, 2) each leg's touchdowns over the look-ahead, in order, m."""
-        out = np.empty((4, self.n_steps // 2, 2))
-        count = [0, 0, 0, 0]
-        for k, legs in enumerate(self.swing_legs):
-            for side, leg in enumerate(legs):
-                out[leg, count[leg]] = self.targets_world[k, side]
-                count[leg] += 1
-        return out
+    """``a`` (a fresh array, owned by the plan) made read-only."""
+    a.setflags(write=False)
+    return a
 
 
 def _as_feet(p: ArrayLike) -> FloatArray:
