@@ -92,6 +92,7 @@ class LibraryReference:
                 "the nominal reference for lateral motion"
             )
         self.config = config
+        self.library = library
         self.gait, self.step_m = equal_step_gait(library, command.vx_mps)
         qs, ds = self.gait.durations_s[0::2], self.gait.durations_s[1::2]
         #: Spread of the gait's QS and DS durations, s (0 at grid points; interpolated

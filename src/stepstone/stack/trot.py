@@ -43,7 +43,7 @@ from stepstone.planning.nominal_reference import (
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.robot.single_body import RigidBodyState, a1_single_body
-from stepstone.sim.types import FloatArray, SensorReadings
+from stepstone.sim.types import BaseState, FloatArray, SensorReadings
 from stepstone.stack.swing_legs import SwingLegs
 from stepstone.stack.trot_config import (
     MPC_KINDS,
@@ -103,13 +103,16 @@ class TrotController:
         self.solve_times_s: list[float] = []
         self.update_times_s: list[float] = []
 
-    # --- state ----------------------------------------------------------------------
-    def _com_state(self, readings: SensorReadings) -> RigidBodyState:
+    # --- state (hooks: a stack controller overrides these) ------------------------------
+    def _base_state(self, readings: SensorReadings) -> BaseState:
+        """The trunk state this step: here the ground truth."""
         if readings.oracle is None:
             raise ConfigError(
                 "the trot controller needs the trunk state: run with WorldConfig(oracle=True)"
             )
-        base = readings.oracle.base
+        return readings.oracle.base
+
+    def _com_state(self, base: BaseState) -> RigidBodyState:
         R = base.R_world_body
         p_com = base.p_world + R @ self._com_body
         w, c = base.omega_body, self._com_body
@@ -120,7 +123,7 @@ class TrotController:
         return RigidBodyState(p_com, v_com, R, base.omega_body)
 
     def reset(self, readings: SensorReadings) -> None:
-        state = self._com_state(readings)
+        state = self._com_state(self._base_state(readings))
         self._t0 = readings.t_s
         self._next_mpc_s = readings.t_s
         self._last_t = readings.t_s
@@ -164,11 +167,7 @@ class TrotController:
     # --- one step -------------------------------------------------------------------
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
         cfg = self.config
-        oracle = readings.oracle
-        if oracle is None:
-            self._com_state(readings)  # raises the clear error
-        assert oracle is not None
-        base = oracle.base
+        base = self._base_state(readings)
         R = base.R_world_body
         tau_s = t_s - self._t0
         q, dq = readings.q_joints, readings.dq_joints
@@ -181,13 +180,9 @@ class TrotController:
             self._next_mpc_s += cfg.mpc_period_s
             # The trunk state, the desired heading and the velocity integral are only
             # needed here, at the MPC rate.
-            state = self._com_state(readings)
+            state = self._com_state(base)
             desired = self._advance_desired_pose(t_s, state)
-            # Footholds from the *measured* state (capture-point logic: a foot placed
-            # under the desired path instead lets a drifting trunk fall further away).
-            self._footholds = self.reference.footholds(
-                tau_s, self.schedule, state, self._reference_command(), a1.FOOT_RADIUS_M
-            )
+            self._footholds = self._plan_footholds(tau_s, state, p_feet_world, readings)
             self._solve_mpc(tau_s, state, desired, p_feet_world, self._footholds, contact)
         # Every leg's torque is Jᵀ f for a trunk-frame foot force f: −Rᵀλ in stance (see
         # stance.stance_torques), the task-space PD force in swing (swing.swing_torques).
@@ -218,8 +213,8 @@ class TrotController:
         contact_now: np.ndarray,
     ) -> None:
         mc = self.config.mpc_config
-        ref = self.reference.trajectory(desired, self._reference_command(), tau_s)
-        contact_h = self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
+        ref = self._reference_trajectory(desired, tau_s)
+        contact_h = self._horizon_contacts(tau_s)
         for leg in np.flatnonzero(contact_now & ~contact_h[0]):  # landed early: stance
             stance_rows = np.flatnonzero(contact_h[:, leg])
             until = stance_rows[0] if stance_rows.size else mc.horizon
@@ -232,6 +227,27 @@ class TrotController:
         self._forces = solution.forces_world
         self.solve_times_s.append(solution.solve_time_s)
         self.update_times_s.append(solution.update_time_s)
+
+    def _plan_footholds(
+        self,
+        tau_s: float,
+        state: RigidBodyState,
+        p_feet_world: FloatArray,
+        readings: SensorReadings,
+    ) -> FloatArray:
+        """(4, 3) every leg's next touchdown: the reference's Raibert footholds from the
+        *measured* state (capture-point logic: a foot placed under the desired path
+        instead lets a drifting trunk fall further away)."""
+        return self.reference.footholds(
+            tau_s, self.schedule, state, self._reference_command(), a1.FOOT_RADIUS_M
+        )
+
+    def _reference_trajectory(self, desired: RigidBodyState, tau_s: float) -> list[RigidBodyState]:
+        return self.reference.trajectory(desired, self._reference_command(), tau_s)
+
+    def _horizon_contacts(self, tau_s: float) -> np.ndarray:
+        mc = self.config.mpc_config
+        return self.schedule.horizon_contacts(tau_s, mc.horizon, mc.dt_s)
 
     def _contact(self, tau_s: float, sensed: np.ndarray) -> np.ndarray:
         """Scheduled contacts, plus swing feet that have touched down late in their swing."""

@@ -1,0 +1,189 @@
+"""Gait selection: γ(l0, l1) from the library at every trot step, as the MPC's reference.
+
+The paper's "Gait Selection": at the start of each trot step (its QS phase) the footstep
+planner (:mod:`stepstone.planning.footsteps`) gives the step lengths of this step, l0, and
+of the next, l1; :meth:`SteppedGaitReference.select` queries the library for γ(l0, l1)
+(its first swing the pair the schedule swings now) and the reference over the MPC horizon
+is that gait's CoM trajectory from its own start — so the CoM velocity is re-targeted to
+the chosen steps (slower before a short step, faster over a long one).
+
+Timing: the trot keeps the fixed :class:`~stepstone.planning.gait_schedule.TrotSchedule`
+of the equal-step gait at the commanded speed; γ is evaluated by the schedule's phase and
+fraction, i.e. time-warped onto it (the library's QS phases are all 30 ms and its DS
+phases 150–172 ms, so the warp is at most ≈ 13 %). This is a simplification of the paper,
+where each gait brings its own phase durations.
+
+Re-anchoring (as :class:`~stepstone.planning.library_reference.LibraryReference`): each MPC
+cycle the reference starts at the measured CoM position and the desired heading ψ_d::
+
+    p_xy(τ) = p_xy + R_z(ψ_d) (p_γ,xy(t + τ) − p_γ,xy(t)),   p_z(τ) = p_γ,z(t + τ) + (R c)_z
+    v(τ) = R_z(ψ_d) v_γ(t + τ),   R(τ) = R_z(ψ_d) R_γ(t + τ),   ω(τ) = ω_γ(t + τ)
+
+(plus, with ``path_y_m``, a lateral velocity back to the course's centre line: the
+planner's footholds lie on fixed foot lines, so the trunk is held between them instead of
+drifting off sideways), with t the time since the selected gait's start (γ unwrapped by
++Δ after its 8 phases) and c the trunk-frame CoM offset. :meth:`hold` replaces the gait
+by a standing reference (zero velocity, level trunk at the gait's height) for the
+controlled stop.
+
+:func:`nominal_steps` turns the commanded speed into the planner's nominal step lengths:
+the equal-step gait's footholds relative to the trunk at touchdown, placed at where the
+trunk will be at each upcoming touchdown (trunk moving at the commanded speed), minus
+the previous foothold of that foot — the library's nominal foothold of the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stepstone.errors import ConfigError
+from stepstone.geometry import rot_z, yaw_of
+from stepstone.library.step_lengths import SWING_LEGS
+from stepstone.planning.gait_schedule import TrotSchedule
+from stepstone.planning.nominal_reference import ReferenceConfig
+from stepstone.robot.single_body import RigidBodyState, a1_single_body
+
+if TYPE_CHECKING:
+    from stepstone.library.gait import GaitParameters
+    from stepstone.library.gait_library import GaitLibrary
+
+FloatArray = NDArray[np.float64]
+FIRST_SWING_OF_STEP: tuple[str, str] = ("FL+RR", "FR+RL")
+"""The pair that swings in schedule step n: FL + RR in even steps (DS_a), RL + FR in odd."""
+
+
+def touchdown_offsets_x(gait: GaitParameters) -> FloatArray:
+    """(4,) x of each foot's touchdown foothold minus the trunk's x at that touchdown, m,
+    in the equal-step gait ``gait`` (FR, FL, RR, RL; from its first two steps)."""
+    out = np.zeros(4)
+    for step in range(2):
+        end = gait.evaluate_in_phase(2 * step + 1, 1.0).p_world[0]
+        for leg in SWING_LEGS[step]:
+            out[leg] = gait.footholds_m[step + 1, leg, 0] - end
+    return out
+
+
+def nominal_steps(
+    p_feet_x_m: FloatArray,
+    trunk_x_m: float,
+    first_step: int,
+    n_steps: int,
+    step_period_s: float,
+    time_to_touchdown_s: float,
+    speed_mps: float,
+    offsets_x_m: FloatArray,
+) -> FloatArray:
+    """(n_steps, 2) nominal (left, right) step lengths of the next ``n_steps`` steps, m.
+
+    Step j (schedule step ``first_step + j``) lands ``time_to_touchdown_s + j ·
+    step_period_s`` from now; its feet's nominal footholds are the trunk's x then (moving
+    at ``speed_mps``) plus ``offsets_x_m``; a step length is measured from the foot's
+    previous foothold (its current x, or its previous nominal touchdown).
+    """
+    last = np.array(p_feet_x_m, dtype=np.float64)
+    out = np.empty((n_steps, 2))
+    for j in range(n_steps):
+        x_trunk = trunk_x_m + speed_mps * (time_to_touchdown_s + j * step_period_s)
+        for side, leg in enumerate(SWING_LEGS[(first_step + j) % 2]):
+            target = x_trunk + offsets_x_m[leg]
+            out[j, side] = target - last[leg]
+            last[leg] = target
+    return out
+
+
+class SteppedGaitReference:
+    """The reference of the module docstring, re-selected every trot step."""
+
+    def __init__(
+        self, library: GaitLibrary, schedule: TrotSchedule, config: ReferenceConfig
+    ) -> None:
+        self.library = library
+        self.schedule = schedule
+        self.config = config
+        self._step_s = schedule.config.qs_duration_s + schedule.config.ds_duration_s
+        self._com_body = a1_single_body().com_offset_body_m
+        self.gait: GaitParameters | None = None
+        self._start_step = 0
+        self._hold_z: float | None = None
+        self.path_gain_per_s = 1.0
+        self.max_path_speed_mps = 0.1
+
+    @property
+    def step_period_s(self) -> float:
+        """One trot step (QS + DS) of the schedule, s."""
+        return self._step_s
+
+    def step_index(self, tau_s: float) -> int:
+        """The schedule step at schedule time ``tau_s``."""
+        return math.floor(tau_s / self._step_s + 1e-9)
+
+    def select(self, step: int, l0: FloatArray, l1: FloatArray) -> GaitParameters:
+        """γ(l0, l1) for schedule step ``step`` (its first swing the pair the schedule
+        swings then); the reference follows it from that step's start."""
+        if step < 0:
+            raise ConfigError(f"step={step!r} must be ≥ 0")
+        first = FIRST_SWING_OF_STEP[step % 2]
+        self.gait = self.library.query(l0, l1, first_swing=first).gait
+        self._start_step = step
+        self._hold_z = None
+        return self.gait
+
+    def hold(self, height_m: float) -> None:
+        """From now on a standing reference at trunk height ``height_m`` (the stop)."""
+        self._hold_z = float(height_m)
+
+    @property
+    def holding(self) -> bool:
+        return self._hold_z is not None
+
+    def _gamma(self, tau_s: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(p unwrapped, v, R, ω) of the selected γ at schedule time ``tau_s``."""
+        assert self.gait is not None
+        j = self.step_index(tau_s) - self._start_step
+        phase = self.schedule.phase_at(tau_s)
+        in_ds = phase.phase_index % 2
+        cycles, local = divmod(max(j, 0), 4)
+        if j < 0:  # before the gait's start (a re-selection a little late): its start
+            local, in_ds, frac = 0, 0, 0.0
+        else:
+            frac = phase.fraction
+        ref = self.gait.evaluate_in_phase(2 * local + in_ds, frac)
+        p = ref.p_world.copy()
+        p[0] += cycles * self.gait.delta_m
+        return p, ref.v_world, ref.R_world_body, ref.omega_body
+
+    def trajectory(
+        self, state: RigidBodyState, tau_s: float, path_y_m: float | None = None
+    ) -> list[RigidBodyState]:
+        """The N + 1 reference states from schedule time ``tau_s`` (module docstring);
+        ``state`` carries the measured CoM position and the desired heading. With
+        ``path_y_m`` a lateral velocity ``path_gain_per_s`` × (path_y_m − y), at most
+        ``max_path_speed_mps``, steers the trunk back to that line: footholds planned on
+        fixed foot lines need the trunk held between them."""
+        if self.gait is None:
+            raise ConfigError("SteppedGaitReference.select() must be called first")
+        psi = yaw_of(state.R_world_body)
+        Rz = rot_z(psi)
+        n, dt = self.config.horizon, self.config.dt_s
+        if self._hold_z is not None:
+            p = state.p_world.copy()
+            p[2] = self._hold_z + (Rz @ self._com_body)[2]
+            hold = RigidBodyState(p, np.zeros(3), Rz, np.zeros(3))
+            return [hold] * (n + 1)
+        p0 = self._gamma(tau_s)[0]
+        corr = np.zeros(3)
+        if path_y_m is not None:
+            lim = self.max_path_speed_mps
+            corr[1] = np.clip(self.path_gain_per_s * (path_y_m - state.p_world[1]), -lim, lim)
+        out = []
+        for k in range(n + 1):
+            p, v, R, omega = self._gamma(tau_s + k * dt)
+            R_ref = Rz @ R
+            p_ref = state.p_world + Rz @ (p - p0) + corr * (k * dt)
+            p_ref[2] = p[2] + (R_ref @ self._com_body)[2]  # γ's trunk origin → the CoM
+            out.append(RigidBodyState(p_ref, Rz @ v + corr, R_ref, omega))
+        return out

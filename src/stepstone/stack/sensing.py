@@ -1,0 +1,181 @@
+"""What the stack knows of the world: the trunk state and where the feet may land.
+
+Two sources, each with the robot's own pipeline and an oracle for isolating stages:
+
+* **State** — :class:`EstimatedState` runs the contact-aided InEKF
+  (:class:`~stepstone.estimation.BaseStateEstimator`) on every reading; the robot defines
+  its world frame at the start: position (``start_xy_m``, the trunk height from the leg
+  kinematics, feet on level ground at z = 0), roll and pitch from the accelerometer,
+  yaw 0 (a course runs along +x from the spawn). :class:`OracleState` reads the ground
+  truth (``--oracle state``).
+* **Footholds** — :class:`CameraFootholds` fuses every depth image that arrives in the
+  readings into the elevation map at the estimated pose and segments the map into a
+  :class:`~stepstone.perception.FootholdMap` when the planner asks (the map's memory
+  serves the hind legs); :class:`OracleFootholds` gives the terrain's ground-truth mask
+  (``--oracle map``).
+
+The start prior: the camera sees 0.3–1.6 m ahead, so the ground under and just ahead of
+the robot at the start is never observed. The robot starts on a known platform (x from
+``start_region_x_m[0]`` to ``[1]``, already shrunk by the edge margin): cells there that
+the map has not observed count as steppable. Observed cells always follow the map.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stepstone.errors import ConfigError, SensorError
+from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
+from stepstone.estimation.types import BaseEstimate
+from stepstone.geometry import quat_wxyz_from_matrix as quat_from_matrix
+from stepstone.perception.footholds import FootholdMap
+from stepstone.perception.grid import GridGeometry
+from stepstone.perception.oracle import oracle_foothold_map
+from stepstone.perception.pipeline import PerceptionPipeline
+from stepstone.perception.points import BasePose
+from stepstone.robot import a1
+from stepstone.robot.kinematics import LegKinematics
+from stepstone.sim.depth_config import DepthCameraConfig
+from stepstone.sim.depth_image import CameraIntrinsics
+from stepstone.sim.depth_noise import DepthNoiseModel
+from stepstone.sim.types import BaseState, FloatArray, SensorReadings
+
+
+class OracleState:
+    """The trunk's true state from ``readings.oracle`` (needs ``WorldConfig(oracle=True)``)."""
+
+    covariance: FloatArray | None = None
+
+    def reset(self, readings: SensorReadings) -> BaseState:
+        return self.update(readings)
+
+    def update(self, readings: SensorReadings) -> BaseState:
+        if readings.oracle is None:
+            raise ConfigError(
+                "the state oracle needs the ground truth: run with WorldConfig(oracle=True)"
+            )
+        return readings.oracle.base
+
+    def pose(self) -> BasePose | None:
+        return None  # the map takes the true pose from the readings
+
+
+def level_start_state(readings: SensorReadings, start_xy_m: tuple[float, float]) -> BaseState:
+    """The robot's own idea of its start pose: roll/pitch from gravity, yaw 0, height from
+    the feet (all on level ground at z = 0), at rest."""
+    g_body = np.asarray(readings.accel_body, dtype=np.float64)
+    if not np.isfinite(g_body).all():
+        raise SensorError(f"accelerometer reading {g_body} cannot give the start attitude")
+    if np.linalg.norm(g_body) < 1.0:  # before the first physics step MuJoCo reads 0: level
+        g_body = np.array([0.0, 0.0, 9.81])
+    z = g_body / np.linalg.norm(g_body)  # world z in the body frame (specific force ↑)
+    x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    x /= np.linalg.norm(x)
+    R = np.stack([x, np.cross(z, x), z])  # rows: world axes in the body frame → R_world_body
+    feet_world = LegKinematics().foot_positions_body(readings.q_joints) @ R.T
+    height = a1.FOOT_RADIUS_M - float(feet_world[:, 2].mean())
+    p = np.array([start_xy_m[0], start_xy_m[1], height])
+    return BaseState(p, quat_from_matrix(R), R, np.zeros(3), np.zeros(3))
+
+
+class EstimatedState:
+    """The InEKF's trunk state, with the gyro (minus its estimated bias) as ω."""
+
+    def __init__(
+        self, config: BaseEstimatorConfig | None = None, start_xy_m: tuple[float, float] = (0, 0)
+    ) -> None:
+        self.estimator = BaseStateEstimator(config)
+        self.start_xy_m = start_xy_m
+        self.estimate: BaseEstimate | None = None
+
+    @property
+    def covariance(self) -> FloatArray | None:
+        return None if self.estimate is None else self.estimate.covariance
+
+    def reset(self, readings: SensorReadings) -> BaseState:
+        start = level_start_state(readings, self.start_xy_m)
+        self.estimator.reset(start, readings.t_s)
+        return self.update(readings)
+
+    def update(self, readings: SensorReadings) -> BaseState:
+        est = self.estimator.update(readings)
+        self.estimate = est
+        R = est.R_world_body
+        omega = np.asarray(readings.gyro_body) - est.bias_gyro
+        return BaseState(est.p_world, quat_from_matrix(R), R, est.v_world, omega)
+
+    def pose(self) -> BasePose | None:
+        return None if self.estimate is None else BasePose.from_estimate(self.estimate)
+
+
+def _with_start_prior(fm: FootholdMap, region_x_m: tuple[float, float] | None) -> FootholdMap:
+    if region_x_m is None:
+        return fm
+    x = fm.geometry.centers_xy()[..., 0]
+    prior = (x >= region_x_m[0]) & (x <= region_x_m[1]) & np.isnan(fm.height)
+    if not prior.any():
+        return fm
+    height = np.where(prior, 0.0, fm.height)
+    return FootholdMap(fm.geometry, fm.steppable | prior, height)
+
+
+class CameraFootholds:
+    """Depth images → elevation map (at the estimated or true pose) → footholds."""
+
+    def __init__(
+        self,
+        camera: DepthCameraConfig,
+        robot_model: Any,
+        start_region_x_m: tuple[float, float] | None = None,
+    ) -> None:
+        noise = DepthNoiseModel(camera.noise, _focal_px(camera, robot_model))
+        self.pipeline = PerceptionPipeline(robot_model, noise)
+        self.start_region_x_m = start_region_x_m
+        self.frames = 0
+
+    def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
+        image = readings.depth
+        if image is None:
+            return
+        if pose is None:  # the pose oracle
+            if readings.oracle is None:
+                raise ConfigError("the pose oracle needs WorldConfig(oracle=True)")
+            pose = BasePose.from_ground_truth(readings.oracle.base)
+        self.pipeline.integrate(image, pose)
+        self.frames += 1
+
+    def footholds(self) -> FootholdMap:
+        return _with_start_prior(self.pipeline.footholds(0.0), self.start_region_x_m)
+
+
+class OracleFootholds:
+    """The terrain's ground-truth mask over the whole course (``--oracle map``)."""
+
+    def __init__(self, terrain: Any, margin_m: float = 0.05, resolution_m: float = 0.0125):
+        boxes = [b for b in terrain.boxes]
+        x0 = min(b.extent_x()[0] for b in boxes)
+        x1 = max(b.extent_x()[1] for b in boxes)
+        n_x = int(np.ceil((x1 - x0 + 1.0) / resolution_m))
+        n_y = int(np.ceil(2.0 / resolution_m))
+        geometry = GridGeometry((x0 - 0.5, -1.0), resolution_m, (n_x, n_y))
+        self._map = oracle_foothold_map(terrain, geometry, margin_m)
+        self.frames = 0
+
+    def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
+        return None
+
+    def footholds(self) -> FootholdMap:
+        return self._map
+
+
+def _focal_px(camera: DepthCameraConfig, robot_model: Any) -> float:
+    """The camera's focal length in pixels from its MJCF field of view and image size."""
+    import mujoco
+
+    cam = mujoco.mj_name2id(robot_model, mujoco.mjtObj.mjOBJ_CAMERA, camera.camera)
+    if cam < 0:
+        raise ConfigError(f"camera {camera.camera!r} is not in the robot model")
+    fovy = float(robot_model.cam_fovy[cam])
+    return CameraIntrinsics.from_fovy(camera.width, camera.height, fovy).fx

@@ -1,0 +1,270 @@
+"""The trot on stepping stones: the robot's own state and map, the footstep planner, gait
+selection from the library, the stance MPC and the swing legs — the paper's loop.
+
+:class:`StoneTrotController` is the :class:`~stepstone.stack.trot.TrotController` (its
+schedule, MPC, swing and stance legs) with three parts swapped in:
+
+* the trunk state from :mod:`stepstone.stack.sensing` (the InEKF on the sensors, or the
+  ground truth with ``state_source="oracle"``), and the map fed by every depth image the
+  readings carry (or the ground-truth mask with ``map_source="oracle"``);
+* at the start of every trot step (its QS phase, at the first MPC cycle in it) the
+  :class:`~stepstone.planning.footsteps.FootstepPlanner` chooses the next steps' footholds
+  on the map, from the library's nominal footholds at the commanded speed
+  (:func:`~stepstone.planning.gait_selection.nominal_steps`); the swinging feet aim at
+  them, and :class:`~stepstone.planning.gait_selection.SteppedGaitReference` selects
+  γ(l0, l1) — the MPC's reference, its CoM velocity re-targeted to the chosen steps;
+* the **controlled stop**: when the planner finds no reachable foothold sequence (a gap
+  wider than the largest step, ground the camera has not seen) or the estimator's
+  position uncertainty grows past ``max_position_std_m``, the robot keeps all four feet
+  on their stones, holds its trunk over them, and after ``stop_hold_s`` reports
+  ``stop_reason`` — the run loop then ends the trial as ``stopped``. It never steps blind.
+
+The trot timing is the library's equal-step gait at the commanded speed (see the time
+warp in :mod:`stepstone.planning.gait_selection`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.estimation.base_estimator import BaseEstimatorConfig
+from stepstone.perception.footholds import FootholdMap
+from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner, FootstepPlannerConfig
+from stepstone.planning.gait_selection import (
+    FIRST_SWING_OF_STEP,
+    SteppedGaitReference,
+    nominal_steps,
+    touchdown_offsets_x,
+)
+from stepstone.planning.library_reference import LibraryReference
+from stepstone.robot import a1, mjcf
+from stepstone.robot.single_body import RigidBodyState
+from stepstone.sim.depth_config import DepthCameraConfig
+from stepstone.sim.types import BaseState, FloatArray, SensorReadings
+from stepstone.stack.sensing import CameraFootholds, EstimatedState, OracleFootholds, OracleState
+from stepstone.stack.trot import TrotController
+from stepstone.stack.trot_config import TrotControllerConfig
+from stepstone.terrain.config import NOMINAL_FOOT_Y_M
+
+STATE_SOURCES = ("estimator", "oracle")
+MAP_SOURCES = ("camera", "oracle")
+
+
+@dataclass(frozen=True)
+class StoneTrotConfig:
+    """Everything :class:`StoneTrotController` takes.
+
+    trot: the trot underneath (MPC kind and settings, swing, command; its ``reference``
+        must be "library": the schedule is the library gait's at the commanded speed).
+    planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
+    state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
+    map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
+    estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
+        mounts this one on the world).
+    margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
+    start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
+        prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
+        for no prior. The run sets it from the course.
+    stop_hold_s: how long the robot stands after deciding to stop before it reports it, s.
+    max_position_std_m: the estimator's position σ (largest axis) past which it stops, m.
+    """
+
+    trot: TrotControllerConfig = field(
+        default_factory=lambda: TrotControllerConfig(reference="library")
+    )
+    planner: FootstepPlannerConfig = field(default_factory=FootstepPlannerConfig)
+    state_source: str = "estimator"
+    map_source: str = "camera"
+    estimator: BaseEstimatorConfig = field(default_factory=BaseEstimatorConfig)
+    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+    margin_m: float = 0.05
+    start_region_x_m: tuple[float, float] | None = (-0.6, 0.30)
+    stop_hold_s: float = 1.0
+    max_position_std_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.trot.reference != "library":
+            raise ConfigError(
+                f"trot.reference={self.trot.reference!r}: the stone trot selects gaits "
+                "from the library; it must be 'library'"
+            )
+        check_choice("state_source", self.state_source, STATE_SOURCES)
+        check_choice("map_source", self.map_source, MAP_SOURCES)
+        check_range("margin_m", self.margin_m, 0.0, 0.5)
+        check_range("stop_hold_s", self.stop_hold_s, 0.0, 10.0)
+        check_range("max_position_std_m", self.max_position_std_m, 1e-3, 10.0)
+        if self.start_region_x_m is not None:
+            lo, hi = (float(v) for v in self.start_region_x_m)
+            if not lo < hi:
+                raise ConfigError(f"start_region_x_m={self.start_region_x_m!r}: need lo < hi")
+
+    @property
+    def needs_oracle(self) -> bool:
+        return self.state_source == "oracle" or self.map_source == "oracle"
+
+
+class StoneTrotController(TrotController):
+    """Satisfies :class:`stepstone.sim.loop.Controller`; see the module docstring."""
+
+    def __init__(self, config: StoneTrotConfig | None = None, terrain: Any = None) -> None:
+        cfg = config or StoneTrotConfig()
+        super().__init__(cfg.trot)
+        self.stones = cfg
+        assert isinstance(self.reference, LibraryReference)
+        library = self.reference.library
+        lo, hi = float(library.grid.values[0]), float(library.grid.values[-1])
+        s0, s1 = cfg.planner.step_range_m
+        if s0 < lo - 1e-9 or s1 > hi + 1e-9:
+            raise ConfigError(
+                f"planner.step_range_m={cfg.planner.step_range_m!r} leaves the library's "
+                f"step lengths [{lo:g}, {hi:g}] m"
+            )
+        self.name = f"stones-{cfg.trot.mpc}"
+        self.planner = FootstepPlanner(cfg.planner)
+        self.stepped = SteppedGaitReference(library, self.schedule, self.reference.config)
+        self._offsets_x = touchdown_offsets_x(self.reference.gait)
+        self.state_source: OracleState | EstimatedState = (
+            OracleState() if cfg.state_source == "oracle" else EstimatedState(cfg.estimator)
+        )
+        if cfg.map_source == "oracle":
+            if terrain is None:
+                raise ConfigError("map_source='oracle' needs the course: pass terrain=")
+            self.footholds_source: OracleFootholds | CameraFootholds = OracleFootholds(
+                terrain, cfg.margin_m
+            )
+        else:
+            model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
+            self.footholds_source = CameraFootholds(cfg.camera, model, cfg.start_region_x_m)
+        self._path_y = 0.0  # the course's centre line (the robot starts on it, yaw 0)
+        self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
+        self._planned_step = -1
+        self._base: BaseState | None = None
+        self._hold_since_s: float | None = None
+        self.plans: list[tuple[float, FootstepPlan]] = []
+        self.last_map: FootholdMap | None = None
+        self.stop_decision = ""
+        self.stop_reason: str | None = None
+
+    # --- state and map -----------------------------------------------------------------
+    def reset(self, readings: SensorReadings) -> None:
+        self._base = self.state_source.reset(readings)
+        self.footholds_source.update(readings, self.state_source.pose())
+        self._planned_step = -1
+        self._hold_since_s = None
+        self.stop_decision, self.stop_reason = "", None
+        self.plans.clear()
+        super().reset(readings)
+
+    def _base_state(self, readings: SensorReadings) -> BaseState:
+        if self._base is not None and self._base_t == readings.t_s:
+            return self._base  # reset() and the first step() share one reading
+        self._base = self.state_source.update(readings)
+        self._base_t = readings.t_s
+        self.footholds_source.update(readings, self.state_source.pose())
+        return self._base
+
+    _base_t = float("nan")
+
+    # --- planning -----------------------------------------------------------------------
+    def _plan_footholds(
+        self,
+        tau_s: float,
+        state: RigidBodyState,
+        p_feet_world: FloatArray,
+        readings: SensorReadings,
+    ) -> FloatArray:
+        step = self.stepped.step_index(tau_s)
+        if self.stepped.holding:
+            self._check_stop(tau_s)
+            return self._footholds
+        if step != self._planned_step and self.schedule.phase_at(tau_s).phase_index % 2 == 0:
+            self._plan_step(step, tau_s, p_feet_world, readings)
+        return self._footholds
+
+    def _plan_step(
+        self, step: int, tau_s: float, p_feet_world: FloatArray, readings: SensorReadings
+    ) -> None:
+        self._planned_step = step
+        reason = self._estimator_trouble()
+        if not reason:
+            fmap = self.footholds_source.footholds()
+            self.last_map = fmap
+            cfg, base = self.stones, self._base
+            assert base is not None
+            t_td = (step + 1) * self.stepped.step_period_s - tau_s  # end of this step's DS
+            nominal = nominal_steps(
+                p_feet_world[:, 0],
+                float(base.p_world[0]),
+                step,
+                cfg.planner.n_steps,
+                self.stepped.step_period_s,
+                t_td,
+                self.config.command.vx_mps,
+                self._offsets_x,
+            )
+            lo, hi = cfg.planner.step_range_m
+            plan = self.planner.plan(
+                p_feet_world[:, :2],
+                FIRST_SWING_OF_STEP[step % 2],
+                np.clip(nominal, lo, hi),
+                fmap,
+                fmap,
+                self._line_y,
+            )
+            self.plans.append((tau_s, plan))
+            if plan.feasible:
+                self.stepped.select(step, plan.l0, plan.l1)
+                feet = plan.footholds_by_leg()[:, 0, :]
+                self._footholds = np.column_stack([feet, np.full(4, a1.FOOT_RADIUS_M)])
+                return
+            reason = plan.reason
+        self.stop_decision = reason
+        self._hold_since_s = tau_s
+        height = float(self._base.p_world[2]) if self._base is not None else 0.3
+        self.stepped.hold(height)
+        self._footholds = np.column_stack([p_feet_world[:, :2], np.full(4, a1.FOOT_RADIUS_M)])
+
+    def _estimator_trouble(self) -> str:
+        cov = self.state_source.covariance
+        if cov is None:
+            return ""
+        std = float(np.sqrt(np.max(np.diag(cov)[6:9])))
+        if std > self.stones.max_position_std_m:
+            return (
+                f"the estimator's position σ {std:.3f} m exceeds max_position_std_m="
+                f"{self.stones.max_position_std_m:g} m: stopping rather than stepping blind"
+            )
+        return ""
+
+    def _check_stop(self, tau_s: float) -> None:
+        if self._hold_since_s is not None and self.stop_reason is None:
+            if tau_s - self._hold_since_s >= self.stones.stop_hold_s:
+                self.stop_reason = self.stop_decision
+
+    # --- reference and contacts ---------------------------------------------------------
+    def _reference_trajectory(self, desired: RigidBodyState, tau_s: float) -> list[RigidBodyState]:
+        return self.stepped.trajectory(desired, tau_s, path_y_m=self._path_y)
+
+    def _horizon_contacts(self, tau_s: float) -> np.ndarray:
+        contacts = super()._horizon_contacts(tau_s)
+        if self.stepped.holding:
+            contacts[:] = True
+        return contacts
+
+    def _contact_at(self, phase: Any, sensed: np.ndarray) -> np.ndarray:
+        if self.stepped.holding:
+            return np.ones(4, dtype=bool)
+        return super()._contact_at(phase, sensed)
+
+
+def with_course(config: StoneTrotConfig, terrain_config: Any) -> StoneTrotConfig:
+    """``config`` with the start prior set from a course's start platform (its extent
+    along x, shrunk by the margin)."""
+    front = float(terrain_config.start_front_x_m) - config.margin_m
+    back = front - float(terrain_config.start_length_m) + 2 * config.margin_m
+    return replace(config, start_region_x_m=(back, front))

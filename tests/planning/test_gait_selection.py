@@ -1,0 +1,93 @@
+"""Gait selection: γ(l0, l1) per trot step from the library, as the MPC's reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stepstone.errors import ConfigError
+from stepstone.library import GaitLibrary, mirror_gait
+from stepstone.library.step_lengths import SWING_LEGS
+from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
+from stepstone.planning.gait_selection import (
+    SteppedGaitReference,
+    nominal_steps,
+    touchdown_offsets_x,
+)
+from stepstone.planning.nominal_reference import ReferenceConfig
+from stepstone.robot.single_body import RigidBodyState
+
+
+@pytest.fixture(scope="module")
+def library() -> GaitLibrary:
+    return GaitLibrary.load()
+
+
+def _reference(library: GaitLibrary) -> SteppedGaitReference:
+    return SteppedGaitReference(
+        library, TrotSchedule(TrotConfig(ds_duration_s=0.15, qs_duration_s=0.03)), ReferenceConfig()
+    )
+
+
+def test_a_grid_point_selects_the_stored_gait(library: GaitLibrary) -> None:
+    ref = _reference(library)
+    key = (4, 2, 3, 1)  # l0 = (0.2, 0.0), l1 = (0.1, -0.1)
+    v = library.grid.values
+    gait = ref.select(0, np.array([v[4], v[2]]), np.array([v[3], v[1]]))
+    stored = library.gait(key)
+    np.testing.assert_array_equal(gait.coeffs, stored.coeffs)
+    # Odd steps swing RL + FR first: the mirror of the library gait with sides swapped.
+    odd = ref.select(1, np.array([v[4], v[2]]), np.array([v[3], v[1]]))
+    np.testing.assert_array_equal(odd.coeffs, mirror_gait(library.gait((2, 4, 1, 3))).coeffs)
+
+
+def test_the_reference_follows_the_gait_from_the_step_start(library: GaitLibrary) -> None:
+    ref = _reference(library)
+    gait = ref.select(3, np.array([0.1, 0.1]), np.array([0.1, 0.1]))
+    start = 3 * ref.step_period_s
+    here = RigidBodyState(np.array([1.0, 0.2, 0.3]), np.zeros(3), np.eye(3), np.zeros(3))
+    traj = ref.trajectory(here, start)
+    assert len(traj) == ref.config.horizon + 1
+    np.testing.assert_allclose(traj[0].p_world[:2], here.p_world[:2])
+    # Its velocities are γ's, phase by phase (the schedule's QS 0.03 s, DS 0.15 s).
+    for k, state in enumerate(traj):
+        t = k * ref.config.dt_s
+        j, r = divmod(t, ref.step_period_s)
+        phase = 2 * int(j) + (0 if r < 0.03 - 1e-9 else 1)
+        frac = r / 0.03 if phase % 2 == 0 else (r - 0.03) / 0.15
+        expect = gait.evaluate_in_phase(phase, min(frac, 1.0))
+        np.testing.assert_allclose(state.v_world, expect.v_world, atol=1e-9)
+    # Position differences are γ's displacement since the start.
+    moved = traj[-1].p_world[0] - traj[0].p_world[0]
+    g0, g1 = ref._gamma(start)[0], ref._gamma(start + 10 * ref.config.dt_s)[0]
+    assert moved == pytest.approx(g1[0] - g0[0], abs=1e-12)
+    assert moved > 0.1  # 0.5 s of a 0.28 m/s trot
+
+
+def test_hold_is_a_standing_reference(library: GaitLibrary) -> None:
+    ref = _reference(library)
+    ref.select(0, np.array([0.1, 0.1]), np.array([0.1, 0.1]))
+    ref.hold(0.28)
+    here = RigidBodyState(np.array([1.0, 0.2, 0.3]), np.ones(3), np.eye(3), np.ones(3))
+    for s in ref.trajectory(here, 0.1):
+        np.testing.assert_array_equal(s.v_world, 0.0)
+        np.testing.assert_array_equal(s.omega_body, 0.0)
+        np.testing.assert_allclose(s.p_world[:2], [1.0, 0.2])
+    with pytest.raises(ConfigError, match="select"):
+        _reference(library).trajectory(here, 0.0)
+
+
+def test_nominal_steps_place_each_foot_at_the_trunk_plus_its_offset(library: GaitLibrary) -> None:
+    gait = library.query((0.1, 0.1), (0.1, 0.1)).gait
+    offsets = touchdown_offsets_x(gait)
+    # Front feet land ahead of the trunk, hind feet behind (hips at ±0.183 m).
+    assert offsets[0] > 0.1 and offsets[1] > 0.1 and offsets[2] < -0.1 and offsets[3] < -0.1
+    feet = np.array([0.18, 0.18, -0.18, -0.18])
+    out = nominal_steps(feet, 0.0, 0, 4, 0.18, 0.18, 0.25, offsets)
+    # Step 0 swings FL + RR, landing at trunk x 0.045 + offset.
+    left, right = SWING_LEGS[0]
+    assert out[0, 0] == pytest.approx(0.045 + offsets[left] - feet[left])
+    assert out[0, 1] == pytest.approx(0.045 + offsets[right] - feet[right])
+    # A foot's later steps follow the trunk: one trunk advance per two steps.
+    assert out[2, 0] == pytest.approx(0.25 * 2 * 0.18)
+    assert out[3, 1] == pytest.approx(0.25 * 2 * 0.18)
