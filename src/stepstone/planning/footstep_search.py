@@ -133,7 +133,30 @@ def search_feet(
     in_range = (d_col >= d_lo[:, :, None]) & (d_col <= d_hi[:, :, None])  # (F, J, n_d)
     kernels = np.where(in_range, spec.step_weight * (d_col * h) ** 2, np.inf)[..., None]
     x_nominal = xy0[:, :1] + np.cumsum(nominal_m, axis=1)  # (F, J)
+    # The lattices do not depend on the costs: swing j spans i ∈ [lo_j, hi_j], with
+    # lo_j = max(lo_{j−1} + d_min, −lag) and hi_j = hi_{j−1} + d_max. Look every candidate
+    # of every swing up at once.
+    spans: list[tuple[int, int]] = []  # (lo_j, n_i) per swing
+    lo = hi = 0
+    for _ in range(n_swings):
+        lo, hi = max(lo + d_min, -lag_cells), hi + d_max
+        if hi < lo:
+            break
+        spans.append((lo, hi - lo + 1))
+    sizes = [n for _, n in spans]
+    cuts = np.cumsum([0, *sizes]).tolist()
+    swing_of = np.repeat(np.arange(len(spans)), sizes)
+    i_all = np.arange(cuts[-1]) - np.repeat(np.array(cuts[:-1]) - [s for s, _ in spans], sizes)
+    x_all = x_nominal[:, swing_of] + i_all * h  # (F, N)
     lookups = [MaskLookup(m, fs, y_cand[fs]) for m, fs in feet_by_map(maps)]
+    if len(lookups) == 1:
+        ok = lookups[0].steppable(x_all)
+    else:
+        ok = np.empty((*x_all.shape, offsets.shape[1]), dtype=np.bool_)
+        for lk in lookups:
+            ok[lk.feet] = lk.steppable(x_all[lk.feet])
+    first_all = ok.argmax(axis=2)  # the preferred steppable offset of each candidate
+    node_all = np.where(ok.any(axis=2), lat_cost[rows_f, first_all], np.inf)
 
     prev, prev_lo = np.zeros((n_feet, 1)), 0
     back: list[_Swing] = []
@@ -142,14 +165,13 @@ def search_feet(
     blocked = [""] * n_feet
     window: list[tuple[float, float] | None] = [None] * n_feet
     for j in range(n_swings):
-        lo = max(prev_lo + d_min, -lag_cells)
-        n_prev = prev.shape[1]
-        n_i = prev_lo + n_prev + d_max - lo
-        if n_i <= 0:
+        if j == len(spans):  # even the largest steps fall behind the lag bound
             for f in range(n_feet):
                 if depth[f] == n_swings:
                     last[f], blocked[f], depth[f] = (prev[f], prev_lo), "range", j
             break
+        lo, n_i = spans[j]
+        n_prev = prev.shape[1]
         # State i = lo + r sees prev states i − d_max … i − d_min: windows[f, c, r] is
         # ``padded`` (prev with n_d infs either side) at the step of column c. The step
         # axis is the middle one, so that numpy reduces it row by row (fast).
@@ -159,28 +181,18 @@ def search_feet(
         start = lo - d_max - prev_lo + n_d
         windows = np.ndarray((n_feet, n_d, n_i), np.float64, padded, start * s1, (s0, s1, s1))
         trans = (windows + kernels[:, j]).min(axis=1)  # (F, n_i)
-        x = x_nominal[:, j : j + 1] + (lo + np.arange(n_i)) * h  # (F, n_i)
-        if len(lookups) == 1:
-            ok = lookups[0].steppable(x)
-        else:
-            ok = np.empty((n_feet, n_i, offsets.shape[1]), dtype=np.bool_)
-            for lk in lookups:
-                ok[lk.feet] = lk.steppable(x[lk.feet])
-        first = ok.argmax(axis=2)  # the preferred steppable offset
-        cost = trans + np.where(ok.any(axis=2), lat_cost[rows_f, first], np.inf)
-        finite = np.isfinite(cost)
-        alive = finite.any(axis=1)
+        cost = trans + node_all[:, cuts[j] : cuts[j + 1]]
+        alive = np.isfinite(cost).any(axis=1)
         if not alive.all():
+            x = x_all[:, cuts[j] : cuts[j + 1]]
             for f in range(n_feet):
                 if depth[f] == n_swings and not alive[f]:
                     last[f], depth[f] = (prev[f], prev_lo), j
                     blocked[f], window[f] = _diagnose(maps[f], trans[f], x[f], y_cand[f])
             if n_swings not in depth:
                 break
-        keep = finite.any(axis=0).nonzero()[0]  # trim to the finite span
-        a, b = int(keep[0]), int(keep[-1]) + 1
-        back.append(_Swing(lo, padded, start, kernels[:, j, :, 0], first))
-        prev, prev_lo = cost[:, a:b], lo + a
+        back.append(_Swing(lo, padded, start, kernels[:, j, :, 0], first_all[:, cuts[j] :]))
+        prev, prev_lo = cost, lo
     for f in range(n_feet):
         if depth[f] == n_swings:
             last[f] = (prev[f], prev_lo)

@@ -51,8 +51,9 @@ Use in the closed loop (the stack wires it; a sketch)::
 Re-plan at every touchdown (``first_swing`` alternates) or every MPC cycle (a swinging
 foot passed at its lift-off foothold: on an unchanged map the targets stay put).
 
-Performance (``benchmarks/footstep_planner.py``): a plan is a few hundred small numpy
-operations, about 1–2 ms of CPU on this project's shared 2-core machine at the defaults.
+Performance (``benchmarks/footstep_planner.py``): a plan is about two hundred numpy
+operations on arrays of at most a few ten thousand elements; at the defaults about 1 ms on
+this project's 2-core machine when it is quiet, 1.5–2.5 ms of CPU under its usual load.
 """
 
 from __future__ import annotations
