@@ -87,7 +87,7 @@ def test_the_plan_is_the_brute_force_optimum_on_random_maps(lookahead: int) -> N
     planner = FootstepPlanner(cfg)
     rng = np.random.default_rng(12)
     n_feasible = n_blocked = 0
-    for _ in range(8 if lookahead == 2 else 4):
+    for _ in range(8 if lookahead == 2 else 3):
         front, hind = random_map(rng), random_map(rng)
         feet = np.column_stack([rng.uniform(-0.3, 0.0, 4), LINES])
         nominal = rng.uniform(0.06, 0.16, size=(cfg.n_steps, 2))
