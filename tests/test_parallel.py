@@ -284,3 +284,21 @@ def test_ray_actors_give_the_in_process_results() -> None:
     with make_executor("local", factory, workers=1) as ex:
         inline = {t.key: r for t, r in ex.map_unordered(TASKS)}
     assert values(on_ray) == values(inline)
+
+
+def test_closing_a_busy_pool_stops_its_workers() -> None:
+    slow = [Toy(f"s{i}", seed=i, sleep_s=30.0) for i in range(2)]
+    ex = make_executor("local", functools.partial(ToyWorker, 1.0), workers=2)
+    with ex:
+        ex.submit(TASKS[0])
+        assert ex.next_result()[0] == TASKS[0]  # a worker process is up
+        for t in slow:
+            ex.submit(t)
+        time.sleep(0.5)
+        pids = [p.pid for p in ex._pool._processes.values()]  # type: ignore[attr-defined]
+        assert len(pids) == 2
+    t0 = time.perf_counter()
+    for pid in pids:
+        while _alive(pid) and time.perf_counter() - t0 < 5.0:
+            time.sleep(0.05)
+        assert not _alive(pid), "a busy worker outlived close()"

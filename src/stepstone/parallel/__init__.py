@@ -34,11 +34,11 @@ from stepstone.parallel.executors import (
     Executor,
     InProcessExecutor,
     LocalPoolExecutor,
-    RayExecutor,
     WorkerFactory,
     make_executor,
     one_blas_thread,
 )
+from stepstone.parallel.ray_actors import RayExecutor
 from stepstone.parallel.resume import Outcome, run_resumable, task_key
 from stepstone.parallel.store import (
     Codec,

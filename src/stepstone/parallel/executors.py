@@ -99,12 +99,14 @@ class Executor(ABC, Generic[T, R]):
 _END = object()
 
 
-def _check_slot(executor: Executor[Any, Any]) -> None:
+def check_free_slot(executor: Executor[Any, Any]) -> None:
+    """Raise unless ``executor`` may take another task now."""
     if executor.free_slots() <= 0:
         raise StepstoneError(f"submit with all {executor.workers} worker(s) busy")
 
 
-def _pickled(factory: WorkerFactory[Any, Any]) -> bytes:
+def pickle_factory(factory: WorkerFactory[Any, Any]) -> bytes:
+    """``factory`` pickled (to travel to each process or actor), or a ConfigError saying why not."""
     try:
         return pickle.dumps(factory)
     except Exception as exc:  # pickling raises several types (PicklingError, TypeError, ...)
@@ -134,7 +136,7 @@ class InProcessExecutor(Executor[T, R]):
         return len(self._done)
 
     def submit(self, task: T) -> None:
-        _check_slot(self)
+        check_free_slot(self)
         try:
             if self._worker is None:
                 self._worker = self._factory()
@@ -198,7 +200,7 @@ class LocalPoolExecutor(Executor[T, R]):
 
     def __init__(self, factory: WorkerFactory[T, R], workers: int) -> None:
         self.workers = workers
-        self._factory = _pickled(factory)
+        self._factory = pickle_factory(factory)
         self._pool = _ProcessPool(
             max_workers=workers,
             mp_context=multiprocessing.get_context("spawn"),
@@ -215,7 +217,7 @@ class LocalPoolExecutor(Executor[T, R]):
         return len(self._running)
 
     def submit(self, task: T) -> None:
-        _check_slot(self)
+        check_free_slot(self)
         self._running[self._pool.submit(_run_in_process, self._factory, task)] = task
 
     def next_result(self) -> tuple[T, R]:
@@ -226,6 +228,9 @@ class LocalPoolExecutor(Executor[T, R]):
         return self._running.pop(fut), fut.result()
 
     def close(self) -> None:
+        if not self._running:
+            self._pool.shutdown(wait=True)
+            return
         # Python 3.11 has no public way to stop a busy worker; without this, a worker
         # would finish (and throw away) its task after an interrupted run.
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
@@ -233,69 +238,6 @@ class LocalPoolExecutor(Executor[T, R]):
         for p in processes:
             p.terminate()
         self._running.clear()
-
-
-class _RayHost:
-    """A Ray actor holding one worker."""
-
-    def __init__(self, factory: bytes) -> None:
-        one_blas_thread()
-        self.worker = pickle.loads(factory)()
-
-    def run(self, task: Any) -> Any:
-        return self.worker(task)
-
-
-class RayExecutor(Executor[T, R]):
-    """``workers`` Ray actors (one CPU each), each holding a worker; ``address`` as for
-    ``ray.init`` (None: join the running Ray, or start a local one).  The worker's code
-    must be importable on every node (``pip install`` the project there)."""
-
-    def __init__(
-        self, factory: WorkerFactory[T, R], workers: int, address: str | None = None
-    ) -> None:
-        try:
-            import ray
-        except ImportError as exc:
-            raise ConfigError("--executor ray needs Ray: pip install 'stepstone[cluster]'") from exc
-        self._ray = ray
-        if not ray.is_initialized():
-            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-        self._actor = ray.remote(num_cpus=1)(_RayHost)
-        self._factory = _pickled(factory)
-        self.workers = workers
-        self._idle: list[Any] = []
-        self._started = 0
-        self._running: dict[Any, tuple[Any, T]] = {}
-
-    def free_slots(self) -> int:
-        return self.workers - len(self._running)
-
-    @property
-    def running(self) -> int:
-        return len(self._running)
-
-    def submit(self, task: T) -> None:
-        _check_slot(self)
-        if not self._idle:  # actors are started on demand, up to `workers`
-            self._idle.append(self._actor.remote(self._factory))
-            self._started += 1
-        actor = self._idle.pop()
-        self._running[actor.run.remote(task)] = (actor, task)
-
-    def next_result(self) -> tuple[T, R]:
-        if not self._running:
-            raise StepstoneError("next_result with no task submitted")
-        ready, _ = self._ray.wait(list(self._running), num_returns=1)
-        actor, task = self._running.pop(ready[0])
-        self._idle.append(actor)
-        result: R = self._ray.get(ready[0])
-        return task, result
-
-    def close(self) -> None:
-        for actor in self._idle + [a for a, _ in self._running.values()]:
-            self._ray.kill(actor)
-        self._idle, self._running = [], {}
 
 
 def make_executor(
@@ -307,6 +249,8 @@ def make_executor(
     if workers < 1:
         raise ConfigError(f"workers={workers}: need at least 1")
     if name == "ray":
+        from stepstone.parallel.ray_actors import RayExecutor
+
         return RayExecutor(factory, workers, address)
     if address is not None:
         raise ConfigError(f"address={address!r} is for --executor ray, not {name}")
