@@ -60,6 +60,20 @@ class ToyWorker:
         return {"key": task.key, "value": float(x.sum() * self.scale), "pid": os.getpid()}
 
 
+def blas_threads_at_start() -> str | None:
+    """OPENBLAS_NUM_THREADS as this process was started with (Linux; None elsewhere)."""
+    try:
+        env = Path("/proc/self/environ").read_bytes().split(b"\0")
+    except OSError:
+        return None
+    return next((e[21:].decode() for e in env if e.startswith(b"OPENBLAS_NUM_THREADS=")), "")
+
+
+class BlasProbe:
+    def __call__(self, task: Toy) -> str | None:
+        return blas_threads_at_start()
+
+
 TASKS = [Toy(f"t{i:02d}", seed=100 + i) for i in range(6)]
 MANIFEST = {"scale": 2.0, "tasks": [t.key for t in TASKS], "nested": {"n": 1000}}
 
@@ -80,7 +94,12 @@ def values(results: dict[str, dict[str, Any]]) -> dict[str, float]:
     return {k: r["value"] for k, r in results.items()}
 
 
-def test_the_pool_gives_the_in_process_results_exactly() -> None:
+def test_the_pool_gives_the_in_process_results_exactly(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "7")
+    with make_executor("local", BlasProbe, workers=2) as ex:
+        started_with = {r for _, r in ex.map_unordered(TASKS[:2])}
+    assert started_with <= {"1", None}  # pool processes start with one BLAS thread ...
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "7"  # ... and this process keeps its own
     factory = functools.partial(ToyWorker, 2.0)
     with make_executor("local", factory, workers=1) as ex:
         assert isinstance(ex, InProcessExecutor)

@@ -32,6 +32,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from concurrent.futures import ProcessPoolExecutor as _ProcessPool
+from contextlib import contextmanager
 from types import TracebackType
 from typing import Any, Generic, TypeVar
 
@@ -170,6 +171,22 @@ def one_blas_thread() -> None:
         os.environ[var] = "1"
 
 
+@contextmanager
+def _one_blas_thread_for_children() -> Iterator[None]:
+    """Processes started inside inherit one BLAS thread from their first instruction (so
+    even libraries their ``__main__`` loads use one); this process's settings come back."""
+    old = {var: os.environ.get(var) for var in _THREAD_VARS}
+    one_blas_thread()
+    try:
+        yield
+    finally:
+        for var, value in old.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+
+
 def _watch_parent(parent_pid: int, period_s: float = 1.0) -> None:
     """Exit this pool process once its parent is gone (killed by SIGTERM or SIGKILL, its
     pool never shut down): an orphaned worker would otherwise wait for tasks for ever."""
@@ -218,7 +235,8 @@ class LocalPoolExecutor(Executor[T, R]):
 
     def submit(self, task: T) -> None:
         check_free_slot(self)
-        self._running[self._pool.submit(_run_in_process, self._factory, task)] = task
+        with _one_blas_thread_for_children():  # the pool starts its processes in submit
+            self._running[self._pool.submit(_run_in_process, self._factory, task)] = task
 
     def next_result(self) -> tuple[T, R]:
         if not self._running:
