@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 from stepstone.robot.single_body import RigidBodyState
 
 FloatArray = NDArray[np.float64]
@@ -57,6 +57,7 @@ class MpcConfig:
     solver_max_iter: int = 4000
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if not (1 <= int(self.horizon) <= 100):
             raise ConfigError(f"horizon={self.horizon!r} is out of range: allowed 1-100 steps")
         check_range("dt_s", self.dt_s, 1e-3, 0.5)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stepstone.errors import check_range
+from stepstone.errors import check_fields, check_range
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.types import FloatArray, SensorReadings
@@ -29,6 +29,7 @@ class StandingConfig:
     ramp_s: float = 0.3  # blend from the measured to the nominal joint angles
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("kp", self.kp, 0.0, 1000.0)
         check_range("kd", self.kd, 0.0, 100.0)
         check_range("ramp_s", self.ramp_s, 0.0, 10.0)

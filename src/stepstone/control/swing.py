@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -174,6 +174,7 @@ class SwingConfig:
     kd: tuple[float, float, float] = (40.0, 40.0, 40.0)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("apex_height_m", self.apex_height_m, 0.0, 0.3)
         for name, gains, hi in (("kp", self.kp, 5000.0), ("kd", self.kd, 200.0)):
             if len(gains) != 3:

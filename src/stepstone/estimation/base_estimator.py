@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stepstone.errors import SimulationError, check_range
+from stepstone.errors import SimulationError, check_fields, check_range
 from stepstone.estimation.config import InEKFConfig
 from stepstone.estimation.inekf import InvariantEKF
 from stepstone.estimation.types import (
@@ -63,6 +63,7 @@ class BaseEstimatorConfig:
     settle_slip_noise_density: float = 0.05
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("encoder_std_rad", self.encoder_std_rad, 0.0, 0.5)
         check_range("min_foot_std_m", self.min_foot_std_m, 0.0, 0.5)
         check_range("settle_s", self.settle_s, 0.0, 1.0)

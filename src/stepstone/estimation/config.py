@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 
 FloatArray = NDArray[np.float64]
 
@@ -70,6 +70,7 @@ class InEKFConfig:
     """Magnitude of gravity; the world gravity vector is ``(0, 0, -gravity_mps2)``."""
 
     def __post_init__(self) -> None:
+        check_fields(self)
         nonnegative = (
             "gyro_noise_density",
             "accel_noise_density",

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 from stepstone.perception.fusion import CellLayers, FusionStats, fuse_points
 from stepstone.perception.grid import GridGeometry, RollingGrid, as_xy
 from stepstone.perception.points import BasePose, PointCloud
@@ -81,6 +81,7 @@ class ElevationMapConfig:
     quadrant_max_xy_std_cells: float = 0.2
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("resolution_m", self.resolution_m, 0.005, 0.2)
         check_range("length_x_m", self.length_x_m, 0.2, 20.0)
         check_range("length_y_m", self.length_y_m, 0.2, 20.0)

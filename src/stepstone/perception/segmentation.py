@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 from stepstone.perception.elevation_map import ElevationSnapshot
 from stepstone.perception.grid import GridGeometry
 from stepstone.perception.planefit import neighbourhood, plane_fit
@@ -90,6 +90,7 @@ class SegmentationConfig:
     max_hole_cells: int = 4
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("margin_m", self.margin_m, 0.0, 0.5)
         check_range("max_variance_m2", self.max_variance_m2, 1e-12, 1.0)
         for name in ("max_step_down_m", "max_step_up_m"):

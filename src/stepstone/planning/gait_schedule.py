@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 
 BoolArray = NDArray[np.bool_]
 
@@ -63,6 +63,7 @@ class TrotConfig:
     qs_duration_s: float = 0.05
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("ds_duration_s", self.ds_duration_s, 0.05, 1.0)
         check_range("qs_duration_s", self.qs_duration_s, 0.0, 0.5)
 

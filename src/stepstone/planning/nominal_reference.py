@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 from stepstone.geometry import rot_z, yaw_of
 from stepstone.planning.gait_schedule import TIME_EPS_S, TrotSchedule
 from stepstone.robot import a1
@@ -52,6 +52,7 @@ class VelocityCommand:
     height_m: float = a1.NOMINAL_STANDING_HEIGHT_M
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("vx_mps", self.vx_mps, -2.0, 2.0)
         check_range("vy_mps", self.vy_mps, -1.0, 1.0)
         check_range("yaw_rate_radps", self.yaw_rate_radps, -2.0, 2.0)
@@ -70,6 +71,7 @@ class ReferenceConfig:
     gravity_mps2: float = 9.81
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if int(self.horizon) != self.horizon or not (1 <= self.horizon <= 100):
             raise ConfigError(f"horizon={self.horizon!r} is out of range: allowed 1-100 steps")
         check_range("dt_s", self.dt_s, 1e-3, 0.5)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.errors import ConfigError, check_choice, check_fields, check_range
 from stepstone.sim.depth_noise import DepthNoiseConfig
 
 BACKENDS: tuple[str, ...] = ("auto", "render", "raycast")
@@ -50,6 +50,7 @@ class DepthCameraConfig:
     robot_mask: bool = False
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("rate_hz", self.rate_hz, 0.1, 1000.0)
         _check_int("width", self.width, 4, 4096)
         _check_int("height", self.height, 4, 4096)

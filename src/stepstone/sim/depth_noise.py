@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from stepstone.errors import ConfigError, SensorError, check_range
+from stepstone.errors import ConfigError, SensorError, check_fields, check_range
 from stepstone.sim.types import FloatArray
 
 D435_BASELINE_M = 0.050
@@ -65,6 +65,7 @@ class DepthNoiseConfig:
     dropout_fraction: float = 0.01
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("sigma0_m", self.sigma0_m, 0.0, 0.1)
         check_range("subpixel_px", self.subpixel_px, 0.0, 1.0)
         check_range("baseline_m", self.baseline_m, 0.001, 1.0)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from stepstone.control.mpc_types import MpcConfig, StanceMpc
 from stepstone.control.swing import SwingConfig
-from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.errors import ConfigError, check_choice, check_fields, check_range
 from stepstone.planning.gait_schedule import TrotConfig, TrotSchedule
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.robot.single_body import a1_single_body
@@ -82,6 +82,7 @@ class TrotControllerConfig:
     leg_gravity_compensation: bool = True
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_choice("mpc", self.mpc, MPC_KINDS)
         check_choice("reference", self.reference, REFERENCES)
         if self.reference == "library" and self.trot != TrotConfig():

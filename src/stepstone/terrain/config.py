@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.errors import ConfigError, check_choice, check_fields, check_range
 
 TERRAIN_KINDS: tuple[str, ...] = ("aligned", "staggered", "random", "flat")
 """The paper's terrain kinds (Sec. V), the default set to sweep."""
@@ -102,6 +102,7 @@ class TerrainConfig:
     slope_deg: float = 15.0
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_choice("kind", self.kind, ALL_TERRAIN_KINDS)
         _check_int("seed", self.seed, 0, _MAX_SEED)
         check_range("gap_min_m", self.gap_min_m, 0.0, 0.5)
