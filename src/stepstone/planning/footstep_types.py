@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stepstone.errors import ConfigError, check_range
+from stepstone.errors import ConfigError, check_fields, check_range
 from stepstone.library.grid import PAPER_VALUES_M, LibraryGrid
 from stepstone.library.step_lengths import MAX_STEP_M
 from stepstone.terrain.feasibility import DEFAULT_LATERAL_TOLERANCE_M
@@ -68,6 +68,7 @@ class FootstepPlannerConfig:
     max_lag_m: float = 0.2
 
     def __post_init__(self) -> None:
+        check_fields(self)
         try:
             lo, hi = (float(v) for v in self.step_range_m)
         except (TypeError, ValueError):
