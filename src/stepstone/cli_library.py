@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from stepstone.errors import StepstoneError
+from stepstone.errors import OutputError, StepstoneError
 
 library_app = typer.Typer(help="Build and inspect the gait library.", no_args_is_help=True)
 
@@ -53,6 +53,10 @@ def build(
     from stepstone.trajopt.writer import write_library
 
     try:
+        if cache.exists() and not cache.is_dir():
+            raise OutputError(f"--cache {str(cache)!r} is a file, not a folder")
+        if out is not None and out.is_dir():
+            raise OutputError(f"--out {str(out)!r} is a folder: name the library file")
         g = LibraryGrid.parse(grid)
         config = TrotNlpConfig(n_nodes_qs=qs_nodes, n_nodes_ds=ds_nodes)
         columns = (
@@ -86,6 +90,8 @@ def build(
         typer.echo(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     except StepstoneError as exc:
         _fail(exc)
+    except OSError as exc:  # a file where a folder must be, no permission, a full disk
+        _fail(OutputError(f"cannot write {str(exc.filename or cache)!r}: {exc.strerror or exc}"))
 
 
 @library_app.command("info")
