@@ -14,6 +14,13 @@ Two sources, each with the robot's own pipeline and an oracle for isolating stag
   serves the hind legs); :class:`OracleFootholds` gives the terrain's ground-truth mask
   (``--oracle map``).
 
+The map lives in the estimator's frame, as Fankhauser et al.'s robot-centric map does: an
+image is fused at the estimated pose with the estimate's roll/pitch uncertainty only. The
+unobservable position and yaw uncertainty grows without bound, but a map built and used
+in the same drifting frame needs only the drift between seeing a stone and stepping on it,
+which the map's own motion noise (``ElevationMapConfig.motion_noise_*``) accounts for;
+feeding the absolute σ to every point would widen the gate and forget cells as it grows.
+
 The start prior: the camera sees 0.3–1.6 m ahead, so the ground under and just ahead of
 the robot at the start is never observed. The robot starts on a known platform (x from
 ``start_region_x_m[0]`` to ``[1]``, already shrunk by the edge margin): cells there that
@@ -81,14 +88,34 @@ def level_start_state(readings: SensorReadings, start_xy_m: tuple[float, float])
 
 
 class EstimatedState:
-    """The InEKF's trunk state, with the gyro (minus its estimated bias) as ω."""
+    """The InEKF's trunk state, with the gyro (minus its estimated bias) as ω.
+
+    ``height_from_feet``: the filter's z drifts by about 1 cm/s on the library trot
+    (measured with the state oracle beside the filter; MuJoCo's soft contacts let landing
+    feet sink up to 12 mm), which moves every map cell. The height used is the filter's z
+    plus an offset low-passed (time constant ``height_time_constant_s``) towards the legs'
+    height above the stance feet, which stand on ground at z = 0: smooth from step to step
+    like the filter, drift-free like the legs. It assumes level stones at the start
+    platform's height, true of every course stepstone generates.
+    """
 
     def __init__(
-        self, config: BaseEstimatorConfig | None = None, start_xy_m: tuple[float, float] = (0, 0)
+        self,
+        config: BaseEstimatorConfig | None = None,
+        start_xy_m: tuple[float, float] = (0, 0),
+        height_from_feet: bool = True,
+        height_time_constant_s: float = 1.0,
     ) -> None:
         self.estimator = BaseStateEstimator(config)
         self.start_xy_m = start_xy_m
+        self.height_from_feet = height_from_feet
         self.estimate: BaseEstimate | None = None
+        self.map_attitude_covariance = False
+        self._kin = LegKinematics()
+        self._p_world = np.zeros(3)
+        self.height_time_constant_s = height_time_constant_s
+        self._z_offset = 0.0
+        self._t_last: float | None = None
 
     @property
     def covariance(self) -> FloatArray | None:
@@ -97,27 +124,51 @@ class EstimatedState:
     def reset(self, readings: SensorReadings) -> BaseState:
         start = level_start_state(readings, self.start_xy_m)
         self.estimator.reset(start, readings.t_s)
+        self._z_offset, self._t_last = 0.0, None
         return self.update(readings)
 
     def update(self, readings: SensorReadings) -> BaseState:
         est = self.estimator.update(readings)
         self.estimate = est
         R = est.R_world_body
+        p = est.p_world.copy()
+        contact = readings.foot_contact
+        dt = 0.0 if self._t_last is None else readings.t_s - self._t_last
+        self._t_last = readings.t_s
+        if self.height_from_feet and contact.any():
+            feet_z = self._kin.foot_positions_body(readings.q_joints)[contact] @ R[2]
+            legs_z = a1.FOOT_RADIUS_M - float(feet_z.mean())
+            gain = min(1.0, dt / self.height_time_constant_s)
+            self._z_offset += gain * (legs_z - p[2] - self._z_offset)
+        if self.height_from_feet:
+            p[2] += self._z_offset
+        self._p_world = p
         omega = np.asarray(readings.gyro_body) - est.bias_gyro
-        return BaseState(est.p_world, quat_from_matrix(R), R, est.v_world, omega)
+        return BaseState(p, quat_from_matrix(R), R, est.v_world, omega)
 
     def pose(self) -> BasePose | None:
-        return None if self.estimate is None else BasePose.from_estimate(self.estimate)
+        """The pose the map fuses images at: the estimate, with only its roll/pitch
+        uncertainty (module docstring: the map lives in the estimator's drifting frame)."""
+        if self.estimate is None:
+            return None
+        est = self.estimate
+        cov = np.zeros((6, 6))
+        if self.map_attitude_covariance:
+            level = np.diag([1.0, 1.0, 0.0])  # drop the world-yaw direction of φ
+            cov[:3, :3] = level @ est.covariance[:3, :3] @ level
+        return BasePose(est.R_world_body, self._p_world, cov)
 
 
-def _with_start_prior(fm: FootholdMap, region_x_m: tuple[float, float] | None) -> FootholdMap:
+def _with_start_prior(
+    fm: FootholdMap, region_x_m: tuple[float, float] | None, ground_height_m: float = 0.0
+) -> FootholdMap:
     if region_x_m is None:
         return fm
     x = fm.geometry.centers_xy()[..., 0]
     prior = (x >= region_x_m[0]) & (x <= region_x_m[1]) & np.isnan(fm.height)
     if not prior.any():
         return fm
-    height = np.where(prior, 0.0, fm.height)
+    height = np.where(prior, ground_height_m, fm.height)
     return FootholdMap(fm.geometry, fm.steppable | prior, height)
 
 
@@ -146,8 +197,11 @@ class CameraFootholds:
         self.pipeline.integrate(image, pose)
         self.frames += 1
 
-    def footholds(self) -> FootholdMap:
-        return _with_start_prior(self.pipeline.footholds(0.0), self.start_region_x_m)
+    def footholds(self, ground_height_m: float = 0.0) -> FootholdMap:
+        """The current map segmented around ``ground_height_m`` (the stones' level in the
+        map's frame: the stance feet's, so an estimator's height drift moves both)."""
+        fm = self.pipeline.footholds(ground_height_m)
+        return _with_start_prior(fm, self.start_region_x_m, ground_height_m)
 
 
 class OracleFootholds:
@@ -166,7 +220,7 @@ class OracleFootholds:
     def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
         return None
 
-    def footholds(self) -> FootholdMap:
+    def footholds(self, ground_height_m: float = 0.0) -> FootholdMap:
         return self._map
 
 

@@ -42,6 +42,7 @@ from stepstone.planning.gait_selection import (
     touchdown_offsets_x,
 )
 from stepstone.planning.library_reference import LibraryReference
+from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.robot import a1, mjcf
 from stepstone.robot.single_body import RigidBodyState
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -59,8 +60,9 @@ MAP_SOURCES = ("camera", "oracle")
 class StoneTrotConfig:
     """Everything :class:`StoneTrotController` takes.
 
-    trot: the trot underneath (MPC kind and settings, swing, command; its ``reference``
-        must be "library": the schedule is the library gait's at the commanded speed).
+    trot: the trot underneath (MPC kind and settings, swing, command — default 0.25 m/s
+        forward, the paper's; its ``reference`` must be "library": the schedule is the
+        library gait's at the commanded speed).
     planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
@@ -75,7 +77,9 @@ class StoneTrotConfig:
     """
 
     trot: TrotControllerConfig = field(
-        default_factory=lambda: TrotControllerConfig(reference="library")
+        default_factory=lambda: TrotControllerConfig(
+            reference="library", command=VelocityCommand(vx_mps=0.25)
+        )
     )
     planner: FootstepPlannerConfig = field(default_factory=FootstepPlannerConfig)
     state_source: str = "estimator"
@@ -192,7 +196,9 @@ class StoneTrotController(TrotController):
         self._planned_step = step
         reason = self._estimator_trouble()
         if not reason:
-            fmap = self.footholds_source.footholds()
+            # The stones' level in the state's frame: the feet, all down in this QS.
+            ground = float(p_feet_world[:, 2].mean()) - a1.FOOT_RADIUS_M
+            fmap = self.footholds_source.footholds(ground)
             self.last_map = fmap
             cfg, base = self.stones, self._base
             assert base is not None
@@ -220,7 +226,7 @@ class StoneTrotController(TrotController):
             if plan.feasible:
                 self.stepped.select(step, plan.l0, plan.l1)
                 feet = plan.footholds_by_leg()[:, 0, :]
-                self._footholds = np.column_stack([feet, np.full(4, a1.FOOT_RADIUS_M)])
+                self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 return
             reason = plan.reason
         self.stop_decision = reason
