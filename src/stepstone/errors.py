@@ -84,8 +84,12 @@ def _is_real(value: object) -> bool:
     if isinstance(value, numbers.Real):
         return True
     # a 0-d numeric numpy array (duck-typed: this module does not import numpy)
-    return getattr(value, "shape", None) == () and getattr(value, "dtype", None) is not None and (
-        getattr(value.dtype, "kind", "") in "iuf"  # type: ignore[attr-defined]
+    return (
+        getattr(value, "shape", None) == ()
+        and getattr(value, "dtype", None) is not None
+        and (
+            getattr(value.dtype, "kind", "") in "iuf"  # type: ignore[attr-defined]
+        )
     )
 
 
@@ -178,12 +182,20 @@ def _matches(value: object, tp: Any) -> tuple[bool, object]:
         return value is None, value
     if origin is typing.Literal:
         return any(type(value) is type(a) and value == a for a in args), value
-    if tp is float:
-        return _is_real(value) and math.isfinite(float(value)), value  # type: ignore[arg-type]
+    if tp is float:  # a numpy number is stored as a Python one (JSON-safe)
+        if not (_is_real(value) and math.isfinite(float(value))):  # type: ignore[arg-type]
+            return False, value
+        return True, value if type(value) in (int, float) else float(value)  # type: ignore[arg-type]
     if tp is int:
-        return not isinstance(value, bool) and isinstance(value, numbers.Integral), value
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            return False, value
+        return True, value if type(value) is int else int(value)
     if tp is bool:
-        return isinstance(value, bool) or type(value).__name__ == "bool_", value
+        if isinstance(value, bool):
+            return True, value
+        if type(value).__name__ == "bool_":  # numpy's
+            return True, value.__bool__()  # type: ignore[attr-defined]
+        return False, value
     if tp is str:
         return isinstance(value, str), value
     if origin is tuple:
@@ -220,9 +232,10 @@ def check_fields(obj: object) -> None:
     ``float`` must be a real, finite number (an int will do; not a bool or a string), an
     ``int`` an integer, a ``bool`` a bool, a ``str`` a string, ``tuple[float, float]`` a
     tuple (or list, stored as a tuple) of two such numbers, a nested configuration an
-    instance of its class, ``X | None`` either.  The first mismatch is a ConfigError
-    naming the field, the value and the expected type.  Call it first in
-    ``__post_init__``; the ranges are the class's to check."""
+    instance of its class, ``X | None`` either (numpy numbers are stored as Python
+    ones).  The first mismatch is a ConfigError naming the field, the value and the
+    expected type.  Call it first in ``__post_init__``; the ranges are the class's to
+    check."""
     hints = _field_hints(type(obj))
     if hints is None:
         return
@@ -235,6 +248,6 @@ def check_fields(obj: object) -> None:
                 what = "a finite number"
             elif "float" in what:
                 what += " (float: a finite number)"
-            raise ConfigError(f"{name}={_short(value)} is not a valid value: expected {what}")
+            raise ConfigError(f"{name}={_short(value)} is not allowed: expected {what}")
         if normal is not value:
             object.__setattr__(obj, name, normal)

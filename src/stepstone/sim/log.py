@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
+from stepstone.errors import OutputError
+from stepstone.sim.files import os_error, write_atomic
 from stepstone.sim.types import GroundTruth, SensorReadings
 
 LOG_FIELDS = (
@@ -95,12 +99,23 @@ class TrialLog:
         return out
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        np.savez_compressed(path, allow_pickle=False, **self.arrays())
-        return path
+        """Write the log as ``.npz`` atomically (a temporary name, then renamed: an
+        interrupted save leaves no truncated file); an OSError is an OutputError."""
+        arrays = self.arrays()
+        # allow_pickle (numpy >= 2.2; older releases stored it as an array): never pickle.
+        return write_atomic(
+            Path(path), lambda tmp: np.savez_compressed(tmp, allow_pickle=False, **arrays)
+        )
 
 
 def load_log(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a log written by :meth:`TrialLog.save`."""
-    with np.load(Path(path)) as data:
-        return {k: data[k] for k in data.files}
+    """Read a log written by :meth:`TrialLog.save` (an unreadable, empty or truncated file
+    is an OutputError naming it)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except OSError as exc:
+        raise os_error(path, exc, "read") from exc
+    except (ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise OutputError(f"cannot read {str(path)!r}: not a complete .npz log ({exc})") from exc

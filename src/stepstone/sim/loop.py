@@ -16,14 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stepstone.errors import check_range
+from stepstone.errors import SimulationDivergedError, check_fields, check_range
 from stepstone.sim.log import TrialLog
 from stepstone.sim.scoring import ScoringConfig, TrialMonitor
 from stepstone.sim.stepping import Controller, check_camera_rate, control_substeps, drive
-from stepstone.sim.types import FloatArray, Outcome, OutcomeKind, SensorReadings
+from stepstone.sim.types import FloatArray, GroundTruth, Outcome, OutcomeKind, SensorReadings
 from stepstone.sim.world import World
 
-__all__ = ["Controller", "RunConfig", "StepHook", "TrialResult", "run_trial"]
+__all__ = ["Controller", "RunConfig", "StepHook", "StopRequest", "TrialResult", "run_trial"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ class RunConfig:
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("duration_s", self.duration_s, 1e-3, 3600.0)
         check_range("control_dt_s", self.control_dt_s, 1e-4, 0.05)
 
@@ -53,6 +54,8 @@ class TrialResult:
 
 
 StepHook = Callable[[World], None]
+#: Asked after each control step: a reason to stop the trial now (e.g. "SIGTERM"), or None.
+StopRequest = Callable[[], str | None]
 
 
 def run_trial(
@@ -60,11 +63,16 @@ def run_trial(
     controller: Controller,
     config: RunConfig | None = None,
     on_step: StepHook | None = None,
+    should_stop: StopRequest | None = None,
 ) -> TrialResult:
     """Reset ``world`` and ``controller`` and run until the trial ends.
 
     ``on_step`` (e.g. a video recorder, a disturbance) is called after each control step.
     The world's camera, if any, delivers its images in the readings (module docstring).
+    ``should_stop`` is asked after each step (once it is logged and scored): a reason ends
+    the trial as ``interrupted``.  A diverged simulation (MuJoCo's state blew up and was
+    reset, :class:`~stepstone.errors.SimulationDivergedError`) ends it as ``sim_diverged``
+    at the time it was detected, with the distance of the last good step.
     """
     config = config or RunConfig()
     n_sub = control_substeps(config.control_dt_s, world.config.physics_dt_s)
@@ -75,17 +83,27 @@ def run_trial(
     t0 = world.t_s
     n_steps = int(np.ceil(config.duration_s / config.control_dt_s - 1e-9))
     ended: tuple[OutcomeKind, str] | None = None
+    last: GroundTruth | None = None
 
     def after_step(readings: SensorReadings, torques: FloatArray) -> bool:
-        nonlocal ended
-        truth = readings.oracle or world.ground_truth()
+        nonlocal ended, last
+        truth = last = readings.oracle or world.ground_truth()
         if log is not None:
             log.append(readings, truth, torques)
         if on_step is not None:
             on_step(world)
         ended = monitor.check(truth)
+        if ended is None and should_stop is not None:
+            reason = should_stop()
+            if reason is not None:
+                ended = (OutcomeKind.INTERRUPTED, reason)
         return ended is not None
 
-    drive(world, controller, readings, n_steps, n_sub, after_step)
+    try:
+        drive(world, controller, readings, n_steps, n_sub, after_step)
+    except SimulationDivergedError as exc:
+        distance = 0.0 if last is None else monitor.distance_m(last)
+        outcome = monitor.outcome(OutcomeKind.SIM_DIVERGED, str(exc), exc.t_s - t0, distance)
+        return TrialResult(outcome, log)
     kind, reason = ended or (OutcomeKind.TIMEOUT, "time limit reached")
     return TrialResult(monitor.outcome(kind, reason, world.t_s - t0), log)

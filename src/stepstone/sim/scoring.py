@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stepstone.errors import check_range
+from stepstone.errors import check_fields, check_range
 from stepstone.robot import a1
 from stepstone.sim.types import Footstep, GroundTruth, Outcome, OutcomeKind
 from stepstone.sim.world import World
@@ -31,6 +31,7 @@ class ScoringConfig:
     goal_margin_m: float = 0.3
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("min_trunk_height_m", self.min_trunk_height_m, 0.0, 0.4)
         check_range("max_tilt_rad", self.max_tilt_rad, 0.05, np.pi)
         check_range("gap_depth_m", self.gap_depth_m, 0.005, 0.5)
@@ -58,8 +59,10 @@ class TrialMonitor:
         self._was_in_contact = world.foot_contact_truth()
         self.footsteps: list[Footstep] = []
 
-    def distance_m(self) -> float:
-        return float(self.world.data.qpos[0]) - self._x0
+    def distance_m(self, truth: GroundTruth | None = None) -> float:
+        """Forward distance the trunk travelled: now, or at ``truth``."""
+        x = self.world.data.qpos[0] if truth is None else truth.base.p_world[0]
+        return float(x) - self._x0
 
     def _log_touchdowns(self, contact: np.ndarray, p_feet: np.ndarray) -> None:
         landed = contact & ~self._was_in_contact
@@ -105,5 +108,10 @@ class TrialMonitor:
             return OutcomeKind.SUCCESS, "reached the goal platform"
         return None
 
-    def outcome(self, kind: OutcomeKind, reason: str, duration_s: float) -> Outcome:
-        return Outcome(kind, reason, duration_s, self.distance_m(), tuple(self.footsteps))
+    def outcome(
+        self, kind: OutcomeKind, reason: str, duration_s: float, distance_m: float | None = None
+    ) -> Outcome:
+        """The trial's outcome; ``distance_m`` None: measured now (pass the last good one
+        when the world's state is no longer the trial's, e.g. after MuJoCo reset it)."""
+        distance = self.distance_m() if distance_m is None else float(distance_m)
+        return Outcome(kind, reason, duration_s, distance, tuple(self.footsteps))

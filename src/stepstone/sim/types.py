@@ -119,12 +119,19 @@ class SensorReadings:
 
 
 class OutcomeKind(StrEnum):
-    """How a trial ended."""
+    """How a trial ended.
+
+    ``sim_diverged``: MuJoCo's state blew up (NaN, inf or huge acceleration, position or
+    velocity; MuJoCo then resets the state) and the trial was stopped there, unscored.
+    ``interrupted``: the run was stopped from outside (Ctrl-C, SIGTERM) before it ended.
+    """
 
     SUCCESS = "success"
     FALL = "fall"
     FOOT_IN_GAP = "foot_in_gap"
     TIMEOUT = "timeout"
+    SIM_DIVERGED = "sim_diverged"
+    INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)

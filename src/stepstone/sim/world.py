@@ -13,6 +13,7 @@ the controller in ``SensorReadings.depth`` (:mod:`stepstone.sim.stepping`).
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -20,7 +21,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from stepstone.errors import ConfigError, SimulationError, check_range
+from stepstone.errors import (
+    ConfigError,
+    SimulationDivergedError,
+    SimulationError,
+    check_fields,
+    check_range,
+    check_vector,
+)
 from stepstone.robot import a1, mjcf
 from stepstone.sim.depth_camera import DepthCamera
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -35,7 +43,8 @@ class WorldConfig:
     physics_dt_s: MuJoCo time step (default 1 ms, 1 kHz; allowed 0.1-2 ms).
     contact_threshold_n: foot force above which the contact sensor reads True.
     oracle: attach ground truth to every ``SensorReadings`` (for oracle runs).
-    spawn_xy_m: where the trunk starts, on the start platform.
+    spawn_xy_m: where the trunk starts, on the start platform (x, y finite, each in
+        [-100, 100] m).
     camera: the forward depth camera (its rate, latency, noise, seed, backend), or None
         (the default): no camera, no rendering, ``SensorReadings.depth`` always None.
         Its ``robot_mask`` is ground truth, so it needs ``oracle``.
@@ -48,14 +57,27 @@ class WorldConfig:
     camera: DepthCameraConfig | None = None
 
     def __post_init__(self) -> None:
-        check_range("physics_dt_s", self.physics_dt_s, 1e-4, 2e-3)
-        check_range("contact_threshold_n", self.contact_threshold_n, 0.0, 100.0)
-        if len(self.spawn_xy_m) != 2:
-            raise ConfigError(f"spawn_xy_m must be (x, y), got {self.spawn_xy_m!r}")
         if self.camera is not None and not isinstance(self.camera, DepthCameraConfig):
             raise ConfigError(f"camera must be a DepthCameraConfig or None, got {self.camera!r}")
+        check_fields(self)
+        check_range("physics_dt_s", self.physics_dt_s, 1e-4, 2e-3)
+        check_range("contact_threshold_n", self.contact_threshold_n, 0.0, 100.0)
+        check_vector("spawn_xy_m", self.spawn_xy_m, 2, -100.0, 100.0)
         if self.camera is not None and self.camera.robot_mask and not self.oracle:
             raise ConfigError("camera.robot_mask is ground truth: allowed only with oracle=True")
+
+
+_log = logging.getLogger("stepstone.mujoco")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    _log.warning("MuJoCo: %s", message)
+
+
+# Without a handler MuJoCo appends each warning to MUJOCO_LOG.TXT in the current folder;
+# send them to Python's logging instead (unless someone installed their own handler).
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 
 def build_model(terrain: Terrain, physics_dt_s: float = 0.001) -> mujoco.MjModel:
@@ -138,10 +160,19 @@ class World:
             raise SimulationError(f"torques contain NaN or inf: {tau}")
         self.data.ctrl[:] = tau  # MuJoCo clips to ctrlrange = +-MOTOR_TORQUE_LIMIT_NM
         model, data = self.model, self.data
+        t_before = float(data.time)
         for _ in range(n_substeps):
             mujoco.mj_step(model, data)
-        if not _all_finite(data.qpos):
-            raise SimulationError(f"simulation diverged at t={self.t_s:.4f} s")
+        # MuJoCo answers a NaN, inf or huge (> 1e10) acceleration, position or velocity by
+        # resetting the state and the clock (and counting a warning): the clock tells.
+        dt = model.opt.timestep
+        if abs(float(data.time) - t_before - n_substeps * dt) > 0.5 * dt or not _all_finite(
+            data.qpos
+        ):
+            raise SimulationDivergedError(
+                f"simulation diverged at t={t_before:.4f} s ({_divergence_warnings(data)})",
+                t_before,
+            )
         return self.readings()
 
     # --- sensing -------------------------------------------------------------------
@@ -210,6 +241,25 @@ class World:
     @property
     def foot_geom_ids(self) -> np.ndarray:
         return self._foot_geom.copy()
+
+
+#: MuJoCo's warnings that come with a reset of the state (engine_forward.c: mj_checkPos,
+#: mj_checkVel, mj_checkAcc).
+_DIVERGENCE_WARNINGS = (
+    (mujoco.mjtWarning.mjWARN_BADQACC, "bad acceleration"),
+    (mujoco.mjtWarning.mjWARN_BADQVEL, "bad velocity"),
+    (mujoco.mjtWarning.mjWARN_BADQPOS, "bad position"),
+)
+
+
+def _divergence_warnings(data: mujoco.MjData) -> str:
+    """MuJoCo's reason for a reset: 'bad acceleration (NaN, inf or > 1e10) at DOF 3' …"""
+    found = [
+        f"{what} (NaN, inf or huge) at DOF {data.warning[int(w)].lastinfo}"
+        for w, what in _DIVERGENCE_WARNINGS
+        if data.warning[int(w)].number > 0
+    ]
+    return "; ".join(found) or "non-finite state"
 
 
 def _all_finite(a: np.ndarray) -> bool:
