@@ -25,17 +25,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from stepstone.control.standing import StandingController
-from stepstone.errors import SensorError, check_range
+from stepstone.errors import SensorError, check_fields, check_range
 from stepstone.estimation.base_estimator import BaseStateEstimator
+from stepstone.experiments.outputs import StopOnSignal, prepare_folder
 from stepstone.perception.pipeline import PerceptionPipeline
 from stepstone.perception.plot import plot_foothold_map
 from stepstone.perception.points import BasePose
 from stepstone.sim.depth_config import DepthCameraConfig
 from stepstone.sim.depth_image import DepthImage
-from stepstone.sim.loop import RunConfig, run_trial
-from stepstone.sim.types import FloatArray, SensorReadings
+from stepstone.sim.files import write_atomic, write_text_atomic
+from stepstone.sim.loop import RunConfig, StopRequest, run_trial
+from stepstone.sim.types import FloatArray, GroundTruth, OutcomeKind, SensorReadings
 from stepstone.sim.world import World, WorldConfig
-from stepstone.terrain import TerrainConfig, make_terrain
+from stepstone.terrain import Terrain, TerrainConfig, make_terrain
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ class PerceptionRunSpec:
     control_dt_s: float = RunConfig.control_dt_s
 
     def __post_init__(self) -> None:
+        check_fields(self)
         check_range("duration_s", self.duration_s, 0.05, 60.0)
         RunConfig(duration_s=self.duration_s, control_dt_s=self.control_dt_s)  # validates
 
@@ -113,32 +116,62 @@ def _save_depth_png(image: DepthImage, path: Path) -> None:
     plt.close(fig)
 
 
-def run_perception(spec: PerceptionRunSpec, out_dir: str | Path) -> dict[str, float]:
-    """Stand for ``duration_s``, map the course, write the pictures; return the figures."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def run_perception(
+    spec: PerceptionRunSpec,
+    out_dir: str | Path,
+    overwrite: bool = False,
+    stop: StopRequest | None = None,
+) -> dict[str, float]:
+    """Stand for ``duration_s``, map the course, write the pictures; return the figures.
+
+    ``out_dir`` as for :func:`~stepstone.experiments.single_run.run_to_folder` (created;
+    refused if it holds files unless ``overwrite``; files written atomically).  A SIGINT
+    or SIGTERM (or ``stop``) ends the standing early: the map of what was seen is written
+    and the figures carry ``interrupted`` = 1.0 (else 0.0).
+    """
+    out = prepare_folder(out_dir, overwrite)
     terrain = make_terrain(spec.terrain)
-    with World(terrain, WorldConfig(oracle=True, camera=spec.camera)) as world:
-        assert world.camera is not None
-        backend = world.camera.backend
-        pipeline = PerceptionPipeline(world.model, world.camera.noise_model)
-        controller = PerceivingStand(pipeline, spec.pose_oracle)
-        run_trial(world, controller, spec.run_config())
-        end = world.ground_truth()  # the state at the end of the trial
+    with StopOnSignal() as signals:
+        with World(terrain, WorldConfig(oracle=True, camera=spec.camera)) as world:
+            assert world.camera is not None
+            backend = world.camera.backend
+            pipeline = PerceptionPipeline(world.model, world.camera.noise_model)
+            controller = PerceivingStand(pipeline, spec.pose_oracle)
+
+            def should_stop() -> str | None:
+                return signals() or (stop() if stop is not None else None)
+
+            result = run_trial(world, controller, spec.run_config(), should_stop=should_stop)
+            end = world.ground_truth()  # the state at the end of the trial
+        interrupted = result.outcome.kind is OutcomeKind.INTERRUPTED
+        return _write_results(out, spec, terrain, pipeline, controller, end, backend, interrupted)
+
+
+def _write_results(
+    out: Path,
+    spec: PerceptionRunSpec,
+    terrain: Terrain,
+    pipeline: PerceptionPipeline,
+    controller: PerceivingStand,
+    end: GroundTruth,
+    backend: str,
+    interrupted: bool,
+) -> dict[str, float]:
+    """map.png, depth.png (if an image came) and perception.json; returns the figures."""
     last, n_frames = controller.last_image, controller.n_frames
     footholds = pipeline.footholds(ground_height_m=0.0)
     snap = pipeline.map.snapshot()
     feet = end.p_feet_world[:, :2]
-    plot_foothold_map(
-        snap,
-        footholds,
+    title = f"{spec.terrain.kind} seed {spec.terrain.seed}: elevation map, steppable mask, feet"
+    write_atomic(
         out / "map.png",
-        foothold_xy=feet,
-        robot_xy=end.base.p_world[:2],
-        title=f"{spec.terrain.kind} seed {spec.terrain.seed}: elevation map, steppable mask, feet",
+        lambda tmp: plot_foothold_map(
+            snap, footholds, tmp, foothold_xy=feet, robot_xy=end.base.p_world[:2], title=title
+        ),
     )
     if last is not None:
-        _save_depth_png(last, out / "depth.png")
+        image = last
+        write_atomic(out / "depth.png", lambda tmp: _save_depth_png(image, tmp))
     xy = snap.geometry.centers_xy()[snap.known]
     truth = terrain.is_steppable(xy, margin_m=0.05)
     mask = footholds.is_steppable(xy)
@@ -148,6 +181,7 @@ def run_perception(spec: PerceptionRunSpec, out_dir: str | Path) -> dict[str, fl
         "known_cells": float(xy.shape[0]),
         "mask_iou_vs_truth": float(np.count_nonzero(truth & mask)) / union if union else 0.0,
         "camera_backend_render": float(backend == "render"),
+        "interrupted": float(interrupted),
     }
-    (out / "perception.json").write_text(json.dumps(figures, indent=2))
+    write_text_atomic(out / "perception.json", json.dumps(figures, indent=2))
     return figures

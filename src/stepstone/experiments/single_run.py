@@ -16,11 +16,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from stepstone.errors import ConfigError
+from stepstone.errors import ConfigError, check_fields
+from stepstone.experiments.outputs import StopOnSignal, prepare_folder
 from stepstone.overrides import apply_overrides, from_dict, load_overrides_file, to_dict
-from stepstone.sim.loop import RunConfig, run_trial
+from stepstone.sim.files import write_atomic, write_text_atomic
+from stepstone.sim.loop import RunConfig, StopRequest, run_trial
 from stepstone.sim.plots import plot_run
-from stepstone.sim.types import Outcome
+from stepstone.sim.types import Outcome, OutcomeKind
 from stepstone.sim.video import VideoRecorder
 from stepstone.sim.world import World, WorldConfig
 from stepstone.stack.registry import controller_entry
@@ -46,6 +48,7 @@ class RunSpec:
     video: bool = True
 
     def __post_init__(self) -> None:
+        check_fields(self)
         entry = controller_entry(self.controller)
         if self.controller_config is None:
             object.__setattr__(self, "controller_config", entry.default_config)
@@ -135,44 +138,75 @@ class RunReport:
     video_note: str  # why there is no video, or ""
     wall_s: float
 
+    @property
+    def interrupted(self) -> bool:
+        """The run was stopped by a signal (its files hold what was complete)."""
+        return self.outcome.kind is OutcomeKind.INTERRUPTED
 
-def run_to_folder(spec: RunSpec, out_dir: str | Path) -> RunReport:
-    """Run ``spec`` and write its files into ``out_dir`` (created; existing files replaced)."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"out_dir={str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+
+def run_to_folder(
+    spec: RunSpec,
+    out_dir: str | Path,
+    overwrite: bool = False,
+    stop: StopRequest | None = None,
+) -> RunReport:
+    """Run ``spec`` and write its files into ``out_dir``.
+
+    The folder is created; one that holds files is refused unless ``overwrite``, which
+    first deletes an earlier run's files (:func:`~stepstone.experiments.outputs.
+    prepare_folder`).  Every file is written atomically.  The first SIGINT or SIGTERM
+    (or ``stop`` returning a reason) ends the trial as ``interrupted``: the log, plots
+    and video of the part that ran are written and ``summary.json`` says
+    ``"interrupted": true``; a second signal stops at once (KeyboardInterrupt), leaving
+    only complete files.  File-system failures are OutputErrors naming the path.
+    """
+    out = prepare_folder(out_dir, overwrite)
     entry = controller_entry(spec.controller)
     if entry.needs_oracle and not spec.world.oracle:
         # The trot controllers read the trunk state from ground truth until the
         # estimator is in the loop; say so in the saved config rather than fail.
         spec = replace(spec, world=replace(spec.world, oracle=True))
-    (out / "config.json").write_text(json.dumps(spec.to_dict(), indent=2))
-    terrain = make_terrain(spec.terrain)
-    plot_terrain(terrain, out / "terrain.png")
-    world = World(terrain, spec.world)
-    controller = entry.make(spec.controller_config)
-    recorder, note = (None, "video not requested")
-    if spec.video:
-        recorder, note = VideoRecorder.create(world, out / "video.mp4")
-    t0 = time.perf_counter()
-    result = run_trial(world, controller, spec.run, on_step=recorder)
-    wall_s = time.perf_counter() - t0
-    files = [out / "config.json", out / "terrain.png"]
-    if result.log is not None:
-        files.append(result.log.save(out / "log.npz"))
-        title = f"{spec.controller} on {spec.terrain.kind} (seed {spec.terrain.seed})"
-        files.append(plot_run(result.log.arrays(), out / "plots.png", title))
-    if recorder is not None:
-        video = recorder.close()
-        if video is not None:
-            files.append(video)
-    summary = {
-        "outcome": result.outcome.to_dict(),
-        "wall_time_s": wall_s,
-        "real_time_factor": result.outcome.duration_s / wall_s if wall_s > 0 else None,
-        "video": note or "video.mp4",
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    files.append(out / "summary.json")
+    with StopOnSignal() as signals:
+
+        def should_stop() -> str | None:
+            return signals() or (stop() if stop is not None else None)
+
+        files = [write_text_atomic(out / "config.json", json.dumps(spec.to_dict(), indent=2))]
+        terrain = make_terrain(spec.terrain)
+        files.append(write_atomic(out / "terrain.png", lambda tmp: plot_terrain(terrain, tmp)))
+        world = World(terrain, spec.world)
+        controller = entry.make(spec.controller_config)
+        recorder, note = (None, "video not requested")
+        if spec.video:
+            recorder, note = VideoRecorder.create(world, out / "video.mp4")
+        try:
+            t0 = time.perf_counter()
+            result = run_trial(
+                world, controller, spec.run, on_step=recorder, should_stop=should_stop
+            )
+            wall_s = time.perf_counter() - t0
+            if result.log is not None:
+                log = result.log
+                files.append(log.save(out / "log.npz"))
+                title = f"{spec.controller} on {spec.terrain.kind} (seed {spec.terrain.seed})"
+                files.append(
+                    write_atomic(out / "plots.png", lambda tmp: plot_run(log.arrays(), tmp, title))
+                )
+            if recorder is not None:
+                video = recorder.close()
+                recorder = None
+                if video is not None:
+                    files.append(video)
+        finally:
+            if recorder is not None:  # an exception (or a second Ctrl-C) on the way
+                recorder.abort()
+        interrupted = result.outcome.kind is OutcomeKind.INTERRUPTED
+        summary = {
+            "outcome": result.outcome.to_dict(),
+            "interrupted": interrupted,
+            "wall_time_s": wall_s,
+            "real_time_factor": result.outcome.duration_s / wall_s if wall_s > 0 else None,
+            "video": note or "video.mp4",
+        }
+        files.append(write_text_atomic(out / "summary.json", json.dumps(summary, indent=2)))
     return RunReport(result.outcome, out, tuple(files), note, wall_s)
