@@ -13,7 +13,7 @@ $(BIN)/python:
 # Create the venv, install stepstone, and run the main job.
 demo: $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
-	$(BIN)/stepstone run --terrain random --seed 0 --duration 5 --out $(OUT)
+	$(BIN)/stepstone run --terrain random --seed 0 --duration 5 --out $(OUT) --overwrite
 
 # Install the development extras and run the whole check suite.
 check: $(BIN)/python

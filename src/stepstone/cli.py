@@ -18,7 +18,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from stepstone.errors import ConfigError, OutputError, StepstoneError, check_real
+from stepstone.errors import ConfigError, OutputError, StepstoneError, check_choice, check_real
 
 EXIT_INTERRUPTED = 130
 
@@ -209,23 +209,34 @@ def _configure(
     assignments: list[str] | None,
     vx: float | None = None,
     yaw_rate: float | None = None,
+    oracle: str = "none",
 ) -> tuple[str, object]:
     """(name, configuration): the registry defaults, the ``--config`` file, the velocity
-    shorthands (``--vx`` = ``--set command.vx_mps=``, ``--yaw-rate``), then ``--set``."""
+    shorthands (``--vx`` = ``--set command.vx_mps=``, ``--yaw-rate``; a stone trot's
+    command is ``trot.command``), ``--oracle`` (a stone trot's ``state_source`` and
+    ``map_source``), then ``--set``."""
     from stepstone.experiments.single_run import configure_controller
     from stepstone.overrides import apply_overrides, parse_assignments
-
-    name, config = configure_controller(controller, config_file)
-    shorthand = {"command.vx_mps": vx, "command.yaw_rate_radps": yaw_rate}
-    overrides: dict[str, object] = {k: v for k, v in shorthand.items() if v is not None}
-    if overrides and not hasattr(config, "command"):
-        raise ConfigError(f"--vx and --yaw-rate set a trot's velocity command: {name!r} has none")
-    overrides.update(parse_assignments(assignments or []))
-    config = apply_overrides(config, overrides)
     from stepstone.stack.registry import controller_entry
 
-    controller_entry(name).check_command(config)  # the commands it is measured to handle
+    check_choice("--oracle", oracle, ORACLES)
+    name, config = configure_controller(controller, config_file)
+    entry = controller_entry(name)
+    path = entry.command_path(config)
+    shorthand = {f"{path}.vx_mps": vx, f"{path}.yaw_rate_radps": yaw_rate}
+    overrides: dict[str, object] = {k: v for k, v in shorthand.items() if v is not None}
+    if overrides and not path:
+        raise ConfigError(f"--vx and --yaw-rate set a trot's velocity command: {name!r} has none")
+    if entry.takes_course:
+        overrides["state_source"] = "oracle" if oracle in ("state", "both") else "estimator"
+        overrides["map_source"] = "oracle" if oracle in ("map", "both") else "camera"
+    overrides.update(parse_assignments(assignments or []))
+    config = apply_overrides(config, overrides)
+    entry.check_command(config)  # the commands it is measured to handle
     return name, config
+
+
+ORACLES = ("none", "state", "map", "both")
 
 
 @app.command()
@@ -239,7 +250,13 @@ def run(
     video: Annotated[bool, typer.Option(help="render a video if OpenGL is available")] = True,
     gap_min: Annotated[float, typer.Option(help="smallest gap, m")] = 0.07,
     gap_max: Annotated[float, typer.Option(help="largest gap, m")] = 0.18,
-    oracle: Annotated[bool, typer.Option(help="give the controller ground-truth state")] = False,
+    oracle: Annotated[
+        str,
+        typer.Option(
+            help="none | state | map | both: ground truth instead of the stone trots' "
+            "estimator (state) and camera map (map); the other trots always read the state"
+        ),
+    ] = "none",
     vx: Annotated[
         float | None,
         typer.Option(help="trot: forward speed command, m/s (= --set command.vx_mps=; 0.25)"),
@@ -277,7 +294,7 @@ def run(
         return
     try:
         _check_kind("--terrain", terrain)
-        name, controller_config = _configure(controller, config, set_, vx, yaw_rate)
+        name, controller_config = _configure(controller, config, set_, vx, yaw_rate, oracle)
         if show_config:
             from stepstone.stack.registry import config_text
 
@@ -287,7 +304,7 @@ def run(
             terrain=TerrainConfig(kind=terrain, seed=seed, gap_min_m=gap_min, gap_max_m=gap_max),
             controller=name,
             controller_config=controller_config,
-            world=WorldConfig(oracle=oracle),
+            world=WorldConfig(oracle=oracle != "none"),
             run=RunConfig(duration_s=duration),
             video=video,
         )

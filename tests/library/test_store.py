@@ -125,11 +125,14 @@ def test_an_oversized_entry_is_refused_before_it_is_decompressed(
                 np.lib.format.write_array(f, np.asarray(a), allow_pickle=False)
     declared = zipfile.ZipFile(path).getinfo("node_q.npy").file_size
     assert declared > 8 * m * n * 18 * 8 // 2  # well over the float64-sized allowance
-    read = []
+    read: list[str] = []
     real = np.lib.format.read_array
-    monkeypatch.setattr(
-        np.lib.format, "read_array", lambda f, **kw: read.append(f.name) or real(f, **kw)
-    )
+
+    def spy(f: Any, **kw: Any) -> Any:
+        read.append(f.name)
+        return real(f, **kw)
+
+    monkeypatch.setattr(np.lib.format, "read_array", spy)
     with pytest.raises(LibraryFileError, match="entry 'node_q' declares"):
         read_library(path)
     assert "node_q.npy" not in read

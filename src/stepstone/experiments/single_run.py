@@ -162,10 +162,17 @@ def run_to_folder(
     """
     out = prepare_folder(out_dir, overwrite)
     entry = controller_entry(spec.controller)
-    if entry.needs_oracle and not spec.world.oracle:
-        # The trot controllers read the trunk state from ground truth until the
-        # estimator is in the loop; say so in the saved config rather than fail.
-        spec = replace(spec, world=replace(spec.world, oracle=True))
+    if entry.takes_course:  # the stone trots: the start prior from this course
+        from stepstone.stack.stones_config import with_course
+
+        spec = replace(spec, controller_config=with_course(spec.controller_config, spec.terrain))
+    oracle, camera = entry.world_needs(spec.controller_config)
+    if (oracle and not spec.world.oracle) or (camera is not None and spec.world.camera is None):
+        # The world provides what the controller's configuration reads (ground truth for
+        # the oracles and the nominal trots, the camera the robot carries); the saved
+        # config says so.
+        needs = replace(spec.world, oracle=spec.world.oracle or oracle)
+        spec = replace(spec, world=replace(needs, camera=needs.camera or camera))
     with StopOnSignal() as signals:
 
         def should_stop() -> str | None:
@@ -175,7 +182,7 @@ def run_to_folder(
         terrain = make_terrain(spec.terrain)
         files.append(write_atomic(out / "terrain.png", lambda tmp: plot_terrain(terrain, tmp)))
         world = World(terrain, spec.world)
-        controller = entry.make(spec.controller_config)
+        controller = entry.make(spec.controller_config, terrain)
         recorder, note = (None, "video not requested")
         if spec.video:
             recorder, note = VideoRecorder.create(world, out / "video.mp4")
@@ -192,6 +199,8 @@ def run_to_folder(
                 files.append(
                     write_atomic(out / "plots.png", lambda tmp: plot_run(log.arrays(), tmp, title))
                 )
+            if result.log is not None and hasattr(controller, "plans"):
+                files += _stone_pictures(out, terrain, controller, result, spec)
             if recorder is not None:
                 video = recorder.close()
                 recorder = None
@@ -210,3 +219,28 @@ def run_to_folder(
         }
         files.append(write_text_atomic(out / "summary.json", json.dumps(summary, indent=2)))
     return RunReport(result.outcome, out, tuple(files), note, wall_s)
+
+
+def _stone_pictures(
+    out: Path, terrain: Any, controller: Any, result: Any, spec: RunSpec
+) -> list[Path]:
+    """The paper's panels (B) map.png and (C) velocity.png of a stone trial."""
+    from stepstone.experiments.stone_plots import plot_forward_velocity, plot_stone_map
+
+    a = result.log.arrays()
+    name = f"{spec.controller} on {spec.terrain.kind} (seed {spec.terrain.seed})"
+    p_map = write_atomic(
+        out / "map.png",
+        lambda tmp: plot_stone_map(
+            tmp, terrain, controller, result.outcome, a["base_p_world"][:, :2],
+            f"{name}: map, mask (green), planned (o) and actual (x) footholds, trunk",
+        ),
+    )  # fmt: skip
+    p_vel = write_atomic(
+        out / "velocity.png",
+        lambda tmp: plot_forward_velocity(
+            tmp, terrain, controller, a["t_s"], a["base_p_world"][:, 0],
+            a["base_v_world"][:, 0], f"{name}: forward velocity (grey: trunk over a gap)",
+        ),
+    )  # fmt: skip
+    return [p_map, p_vel]

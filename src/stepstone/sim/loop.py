@@ -70,9 +70,11 @@ def run_trial(
     ``on_step`` (e.g. a video recorder, a disturbance) is called after each control step.
     The world's camera, if any, delivers its images in the readings (module docstring).
     ``should_stop`` is asked after each step (once it is logged and scored): a reason ends
-    the trial as ``interrupted``.  A diverged simulation (MuJoCo's state blew up and was
-    reset, :class:`~stepstone.errors.SimulationDivergedError`) ends it as ``sim_diverged``
-    at the time it was detected, with the distance of the last good step.
+    the trial as ``interrupted``.  A controller whose ``stop_reason`` attribute becomes a
+    non-empty string (it stopped on purpose and stands) ends it as ``stopped``.  A
+    diverged simulation (MuJoCo's state blew up and was reset,
+    :class:`~stepstone.errors.SimulationDivergedError`) ends it as ``sim_diverged`` at the
+    time it was detected, with the distance of the last good step.
     """
     config = config or RunConfig()
     n_sub = control_substeps(config.control_dt_s, world.config.physics_dt_s)
@@ -93,6 +95,10 @@ def run_trial(
         if on_step is not None:
             on_step(world)
         ended = monitor.check(truth)
+        if ended is None:  # a controller that made a controlled stop says why
+            stopped = getattr(controller, "stop_reason", None)
+            if stopped:
+                ended = (OutcomeKind.STOPPED, str(stopped))
         if ended is None and should_stop is not None:
             reason = should_stop()
             if reason is not None:

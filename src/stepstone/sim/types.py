@@ -124,6 +124,8 @@ class OutcomeKind(StrEnum):
     ``sim_diverged``: MuJoCo's state blew up (NaN, inf or huge acceleration, position or
     velocity; MuJoCo then resets the state) and the trial was stopped there, unscored.
     ``interrupted``: the run was stopped from outside (Ctrl-C, SIGTERM) before it ended.
+    ``stopped``: the controller made a controlled stop (no reachable foothold ahead, an
+    estimate it cannot trust) and stood; its ``stop_reason`` is the outcome's reason.
     """
 
     SUCCESS = "success"
@@ -131,6 +133,7 @@ class OutcomeKind(StrEnum):
     FOOT_IN_GAP = "foot_in_gap"
     TIMEOUT = "timeout"
     SIM_DIVERGED = "sim_diverged"
+    STOPPED = "stopped"
     INTERRUPTED = "interrupted"
 
 

@@ -118,6 +118,18 @@ NOMINAL_TROT_RANGE = CommandRange(
 #: The library-reference trots: straight gaits only (vy 0), the shipped library's speeds
 #: (-0.529 to 0.515 m/s; -0.52 and 0.51 held), turning as measured for them (0.51 m/s
 #: with 1 rad/s, 0.5 with -2 rad/s, -0.52 with 1.9 rad/s held).
+#: The stone trots: forward only (the planner's nominal steps come from the commanded
+#: speed); measured on stones at 0.25 m/s (the paper's), not beyond.
+STONE_TROT_RANGE = CommandRange(
+    vx_mps=(0.05, 0.5),
+    vy_mps=(0.0, 0.0),
+    yaw_rate_radps=(0.0, 0.0),
+    turning_vx_mps=0.0,
+    max_turn_mps2=0.0,
+    lateral_vx_mps=0.0,
+    lateral_yaw_radps=0.0,
+    measured="stepping stones at 0.25 m/s; straight ahead only",
+)
 LIBRARY_TROT_RANGE = CommandRange(
     vx_mps=(-0.52, 0.51),
     vy_mps=(0.0, 0.0),
@@ -140,6 +152,10 @@ class ControllerEntry(Generic[C]):
     factory: Callable[[C], Controller]
     needs_oracle: bool = False
     command_range: CommandRange | None = None  # None: the controller takes no command
+    #: The factory also takes the course (``factory(config, terrain)``): the stone trots,
+    #: for the map oracle; their configuration says what the world must provide
+    #: (``needs_oracle``, ``camera``).
+    takes_course: bool = False
 
     @property
     def config_type(self) -> type[C]:
@@ -158,15 +174,38 @@ class ControllerEntry(Generic[C]):
             )
         return config
 
+    def command_path(self, config: object) -> str:
+        """The dotted path of ``config``'s velocity command ("" if it has none)."""
+        if isinstance(getattr(config, "command", None), VelocityCommand):
+            return "command"
+        if isinstance(getattr(getattr(config, "trot", None), "command", None), VelocityCommand):
+            return "trot.command"
+        return ""
+
+    def world_needs(self, config: object) -> tuple[bool, Any]:
+        """(ground truth in the readings, the depth camera to mount or None) for a run of
+        this controller with ``config``."""
+        oracle = bool(getattr(config, "needs_oracle", self.needs_oracle))
+        camera = None
+        if getattr(config, "map_source", None) == "camera":
+            camera = getattr(config, "camera", None)
+        return oracle, camera
+
     def check_command(self, config: object) -> None:
         """ConfigError if ``config``'s velocity command is outside :attr:`command_range`."""
-        command = getattr(config, "command", None)
+        path = self.command_path(config)
+        command: Any = config
+        for part in path.split(".") if path else ["command"]:
+            command = getattr(command, part, None)
         if self.command_range is not None and isinstance(command, VelocityCommand):
             self.command_range.check(command, self.name)
 
-    def make(self, config: C | None = None) -> Controller:
-        """A fresh controller with ``config`` (None: the default configuration)."""
+    def make(self, config: C | None = None, terrain: Any = None) -> Controller:
+        """A fresh controller with ``config`` (None: the default configuration); the
+        ``terrain`` goes to the factories that take the course."""
         cfg = self.default_config if config is None else self.check_config(config)
+        if self.takes_course:
+            return self.factory(cfg, terrain)  # type: ignore[call-arg]
         return self.factory(cfg)
 
 
@@ -181,6 +220,27 @@ def _trot(name: str, mpc: str, reference: str, description: str) -> ControllerEn
     limits = LIBRARY_TROT_RANGE if reference == "library" else NOMINAL_TROT_RANGE
     return ControllerEntry(
         name, config, description, _make_trot, needs_oracle=True, command_range=limits
+    )
+
+
+def _make_stones(config: Any, terrain: Any = None) -> Controller:
+    from stepstone.stack.stones import StoneTrotController
+
+    return StoneTrotController(config, terrain)
+
+
+def _stones(name: str, mpc: str, description: str) -> ControllerEntry[Any]:
+    from stepstone.stack.stones_config import StoneTrotConfig
+
+    base = StoneTrotConfig()
+    config = replace(base, trot=replace(base.trot, mpc=mpc))
+    return ControllerEntry(
+        name,
+        config,
+        description,
+        _make_stones,
+        command_range=STONE_TROT_RANGE,
+        takes_course=True,
     )
 
 
@@ -203,6 +263,16 @@ CONTROLLERS: dict[str, ControllerEntry[Any]] = {
             "convex",
             "library",
             "trot: convex MPC tracking the gait library's trot",
+        ),
+        _stones(
+            "gvmpc-stones",
+            "gvmpc",
+            "stones: estimator + camera map + footstep planner + library gaits + GVMPC",
+        ),
+        _stones(
+            "jacobian-library",
+            "convex",
+            "stones: the same stack with the Jacobian-linearised convex MPC",
         ),
     )
 }

@@ -104,7 +104,7 @@ class EstimatedState:
         config: BaseEstimatorConfig | None = None,
         start_xy_m: tuple[float, float] = (0, 0),
         height_from_feet: bool = True,
-        height_time_constant_s: float = 1.0,
+        height_time_constant_s: float = 0.2,
     ) -> None:
         self.estimator = BaseStateEstimator(config)
         self.start_xy_m = start_xy_m

@@ -25,16 +25,14 @@ warp in :mod:`stepstone.planning.gait_selection`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from stepstone.errors import ConfigError, check_choice, check_range
-from stepstone.estimation.base_estimator import BaseEstimatorConfig
+from stepstone.errors import ConfigError
 from stepstone.perception.footholds import FootholdMap
-from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner, FootstepPlannerConfig
+from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner
 from stepstone.planning.gait_selection import (
     FIRST_SWING_OF_STEP,
     SteppedGaitReference,
@@ -42,74 +40,15 @@ from stepstone.planning.gait_selection import (
     touchdown_offsets_x,
 )
 from stepstone.planning.library_reference import LibraryReference
-from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.robot import a1, mjcf
 from stepstone.robot.single_body import RigidBodyState
-from stepstone.sim.depth_config import DepthCameraConfig
 from stepstone.sim.types import BaseState, FloatArray, SensorReadings
 from stepstone.stack.sensing import CameraFootholds, EstimatedState, OracleFootholds, OracleState
+from stepstone.stack.stones_config import StoneTrotConfig, with_course
 from stepstone.stack.trot import TrotController
-from stepstone.stack.trot_config import TrotControllerConfig
 from stepstone.terrain.config import NOMINAL_FOOT_Y_M
 
-STATE_SOURCES = ("estimator", "oracle")
-MAP_SOURCES = ("camera", "oracle")
-
-
-@dataclass(frozen=True)
-class StoneTrotConfig:
-    """Everything :class:`StoneTrotController` takes.
-
-    trot: the trot underneath (MPC kind and settings, swing, command — default 0.25 m/s
-        forward, the paper's; its ``reference`` must be "library": the schedule is the
-        library gait's at the commanded speed).
-    planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
-    state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
-    map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
-    estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
-        mounts this one on the world).
-    margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
-    start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
-        prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
-        for no prior. The run sets it from the course.
-    stop_hold_s: how long the robot stands after deciding to stop before it reports it, s.
-    max_position_std_m: the estimator's position σ (largest axis) past which it stops, m.
-    """
-
-    trot: TrotControllerConfig = field(
-        default_factory=lambda: TrotControllerConfig(
-            reference="library", command=VelocityCommand(vx_mps=0.25)
-        )
-    )
-    planner: FootstepPlannerConfig = field(default_factory=FootstepPlannerConfig)
-    state_source: str = "estimator"
-    map_source: str = "camera"
-    estimator: BaseEstimatorConfig = field(default_factory=BaseEstimatorConfig)
-    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
-    margin_m: float = 0.05
-    start_region_x_m: tuple[float, float] | None = (-0.6, 0.30)
-    stop_hold_s: float = 1.0
-    max_position_std_m: float = 0.25
-
-    def __post_init__(self) -> None:
-        if self.trot.reference != "library":
-            raise ConfigError(
-                f"trot.reference={self.trot.reference!r}: the stone trot selects gaits "
-                "from the library; it must be 'library'"
-            )
-        check_choice("state_source", self.state_source, STATE_SOURCES)
-        check_choice("map_source", self.map_source, MAP_SOURCES)
-        check_range("margin_m", self.margin_m, 0.0, 0.5)
-        check_range("stop_hold_s", self.stop_hold_s, 0.0, 10.0)
-        check_range("max_position_std_m", self.max_position_std_m, 1e-3, 10.0)
-        if self.start_region_x_m is not None:
-            lo, hi = (float(v) for v in self.start_region_x_m)
-            if not lo < hi:
-                raise ConfigError(f"start_region_x_m={self.start_region_x_m!r}: need lo < hi")
-
-    @property
-    def needs_oracle(self) -> bool:
-        return self.state_source == "oracle" or self.map_source == "oracle"
+__all__ = ["StoneTrotConfig", "StoneTrotController", "with_course"]
 
 
 class StoneTrotController(TrotController):
@@ -150,6 +89,7 @@ class StoneTrotController(TrotController):
         self._base: BaseState | None = None
         self._hold_since_s: float | None = None
         self.plans: list[tuple[float, FootstepPlan]] = []
+        self.velocity_log: list[tuple[float, float, float, float]] = []
         self.last_map: FootholdMap | None = None
         self.stop_decision = ""
         self.stop_reason: str | None = None
@@ -162,6 +102,7 @@ class StoneTrotController(TrotController):
         self._hold_since_s = None
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
+        self.velocity_log.clear()
         super().reset(readings)
 
     def _base_state(self, readings: SensorReadings) -> BaseState:
@@ -254,7 +195,12 @@ class StoneTrotController(TrotController):
 
     # --- reference and contacts ---------------------------------------------------------
     def _reference_trajectory(self, desired: RigidBodyState, tau_s: float) -> list[RigidBodyState]:
-        return self.stepped.trajectory(desired, tau_s, path_y_m=self._path_y)
+        ref = self.stepped.trajectory(desired, tau_s, path_y_m=self._path_y)
+        # (t, reference vx, estimated vx, estimated x) of each MPC cycle, for the plots.
+        self.velocity_log.append(
+            (self._t0 + tau_s, ref[0].v_world[0], desired.v_world[0], desired.p_world[0])
+        )
+        return ref
 
     def _horizon_contacts(self, tau_s: float) -> np.ndarray:
         contacts = super()._horizon_contacts(tau_s)
@@ -266,11 +212,3 @@ class StoneTrotController(TrotController):
         if self.stepped.holding:
             return np.ones(4, dtype=bool)
         return super()._contact_at(phase, sensed)
-
-
-def with_course(config: StoneTrotConfig, terrain_config: Any) -> StoneTrotConfig:
-    """``config`` with the start prior set from a course's start platform (its extent
-    along x, shrunk by the margin)."""
-    front = float(terrain_config.start_front_x_m) - config.margin_m
-    back = front - float(terrain_config.start_length_m) + 2 * config.margin_m
-    return replace(config, start_region_x_m=(back, front))

@@ -1,0 +1,84 @@
+"""The stone trot's configuration (light: no controller code is imported with it).
+
+:class:`StoneTrotConfig` is everything :class:`stepstone.stack.stones.StoneTrotController`
+takes; :func:`with_course` sets its start-platform prior from a course.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.estimation.base_estimator import BaseEstimatorConfig
+from stepstone.planning.footstep_types import FootstepPlannerConfig
+from stepstone.planning.nominal_reference import VelocityCommand
+from stepstone.sim.depth_config import DepthCameraConfig
+from stepstone.stack.trot_config import TrotControllerConfig
+
+STATE_SOURCES = ("estimator", "oracle")
+MAP_SOURCES = ("camera", "oracle")
+
+
+@dataclass(frozen=True)
+class StoneTrotConfig:
+    """Everything :class:`StoneTrotController` takes.
+
+    trot: the trot underneath (MPC kind and settings, swing, command — default 0.25 m/s
+        forward, the paper's; its ``reference`` must be "library": the schedule is the
+        library gait's at the commanded speed).
+    planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
+    state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
+    map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
+    estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
+        mounts this one on the world).
+    margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
+    start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
+        prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
+        for no prior. The run sets it from the course.
+    stop_hold_s: how long the robot stands after deciding to stop before it reports it, s.
+    max_position_std_m: the estimator's position σ (largest axis) past which it stops, m.
+    """
+
+    trot: TrotControllerConfig = field(
+        default_factory=lambda: TrotControllerConfig(
+            reference="library", command=VelocityCommand(vx_mps=0.25)
+        )
+    )
+    planner: FootstepPlannerConfig = field(default_factory=FootstepPlannerConfig)
+    state_source: str = "estimator"
+    map_source: str = "camera"
+    estimator: BaseEstimatorConfig = field(default_factory=BaseEstimatorConfig)
+    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+    margin_m: float = 0.05
+    start_region_x_m: tuple[float, float] | None = (-0.6, 0.30)
+    stop_hold_s: float = 1.0
+    max_position_std_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.trot.reference != "library":
+            raise ConfigError(
+                f"trot.reference={self.trot.reference!r}: the stone trot selects gaits "
+                "from the library; it must be 'library'"
+            )
+        check_choice("state_source", self.state_source, STATE_SOURCES)
+        check_choice("map_source", self.map_source, MAP_SOURCES)
+        check_range("margin_m", self.margin_m, 0.0, 0.5)
+        check_range("stop_hold_s", self.stop_hold_s, 0.0, 10.0)
+        check_range("max_position_std_m", self.max_position_std_m, 1e-3, 10.0)
+        if self.start_region_x_m is not None:
+            lo, hi = (float(v) for v in self.start_region_x_m)
+            if not lo < hi:
+                raise ConfigError(f"start_region_x_m={self.start_region_x_m!r}: need lo < hi")
+
+    @property
+    def needs_oracle(self) -> bool:
+        return self.state_source == "oracle" or self.map_source == "oracle"
+
+
+def with_course(config: StoneTrotConfig, terrain_config: Any) -> StoneTrotConfig:
+    """``config`` with the start prior set from a course's start platform (its extent
+    along x, shrunk by the margin)."""
+    front = float(terrain_config.start_front_x_m) - config.margin_m
+    back = front - float(terrain_config.start_length_m) + 2 * config.margin_m
+    return replace(config, start_region_x_m=(back, front))

@@ -1,0 +1,92 @@
+"""The stone trot across the seams: map → planner → swing target → foot on the stone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stepstone.errors import ConfigError
+from stepstone.sim.loop import RunConfig, run_trial
+from stepstone.sim.types import OutcomeKind
+from stepstone.sim.world import World, WorldConfig
+from stepstone.stack.stones import StoneTrotConfig, StoneTrotController, with_course
+from stepstone.terrain import TerrainConfig, make_terrain
+from stepstone.terrain.feasibility import course_feasibility
+
+GAP_MIN_M, GAP_MAX_M = 0.05, 0.08  # crossable with the 0.2 m library steps
+
+
+def _trial(terrain_config: TerrainConfig, config: StoneTrotConfig, duration_s: float):
+    terrain = make_terrain(terrain_config)
+    config = with_course(config, terrain_config)
+    ctrl = StoneTrotController(config, terrain=terrain)
+    camera = config.camera if config.map_source == "camera" else None
+    world = World(terrain, WorldConfig(oracle=config.needs_oracle, camera=camera))
+    return terrain, ctrl, run_trial(world, ctrl, RunConfig(duration_s=duration_s))
+
+
+@pytest.mark.slow
+def test_with_both_oracles_it_crosses_an_aligned_course_on_the_stones() -> None:
+    tc = TerrainConfig(kind="aligned", seed=11, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    assert course_feasibility(make_terrain(tc), max_swing_m=0.2).crossable
+    cfg = StoneTrotConfig(state_source="oracle", map_source="oracle")
+    terrain, ctrl, result = _trial(tc, cfg, 20.0)
+    assert result.outcome.kind is OutcomeKind.SUCCESS, result.outcome.reason
+    # Every footstep landed on a stone or a platform, never in a gap ...
+    surfaces = [f.surface for f in result.outcome.footsteps]
+    assert "gap" not in surfaces
+    assert {f"stone_{i:03d}" for i in range(8)} <= set(surfaces)
+    # ... and each planned swing target was steppable with the margin (the map → planner
+    # seam) and reached within 3 cm (the planner → swing → foot seam).
+    assert ctrl.plans
+    for t_s, plan in ctrl.plans:
+        assert plan.feasible
+        targets = plan.next_targets_world
+        # (the oracle mask is per 1.25 cm cell: a target may sit up to a cell's half
+        # diagonal, 9 mm, closer to the edge than the 5 cm)
+        assert terrain.is_steppable(targets, margin_m=0.041).all(), (t_s, targets)
+        for side, leg in enumerate(plan.next_legs):
+            later = [f for f in result.outcome.footsteps if f.leg == leg and f.t_s > t_s + 0.1]
+            if later and later[0].t_s < t_s + 0.3:
+                miss = np.hypot(*(np.array(later[0].p_world[:2]) - targets[side]))
+                assert miss < 0.03, (t_s, leg, miss)
+
+
+def test_the_full_stack_runs_on_its_own_sensors() -> None:
+    """Estimator + camera + map + planner for a second: images arrive and are fused, the
+    planner runs on the perceived map, nothing reads the ground truth."""
+    tc = TerrainConfig(kind="aligned", seed=3, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    _, ctrl, result = _trial(tc, StoneTrotConfig(), 1.0)
+    assert not StoneTrotConfig().needs_oracle
+    assert result.outcome.kind is OutcomeKind.TIMEOUT
+    assert ctrl.footholds_source.frames >= 29  # 30 Hz for 1 s
+    assert len(ctrl.plans) >= 4 and ctrl.last_map is not None
+    assert ctrl.last_map.any_steppable
+    est = ctrl.state_source.estimate
+    assert est is not None and np.isfinite(est.covariance).all()
+
+
+def test_bad_configurations_are_refused() -> None:
+    with pytest.raises(ConfigError, match="state_source"):
+        StoneTrotConfig(state_source="gps")
+    with pytest.raises(ConfigError, match="library"):
+        from stepstone.stack.trot_config import TrotControllerConfig
+
+        StoneTrotConfig(trot=TrotControllerConfig(reference="nominal"))
+    with pytest.raises(ConfigError, match="course"):
+        StoneTrotController(StoneTrotConfig(map_source="oracle"))
+
+
+def test_a_gap_wider_than_the_largest_step_ends_stopped_not_in_the_gap() -> None:
+    """The paper's 18 cm gaps need a 0.28 m swing with the 5 cm margin; the shipped
+    library's longest is 0.2 m: the robot stops on the start platform and stands."""
+    tc = TerrainConfig(kind="aligned", seed=5, gap_min_m=0.16, gap_max_m=0.18)
+    assert not course_feasibility(make_terrain(tc), max_swing_m=0.2).crossable
+    cfg = StoneTrotConfig(state_source="oracle", map_source="oracle", stop_hold_s=0.5)
+    _, ctrl, result = _trial(tc, cfg, 6.0)
+    assert result.outcome.kind is OutcomeKind.STOPPED, result.outcome
+    assert "gap wider than the largest step" in result.outcome.reason
+    assert result.outcome.reason == ctrl.stop_reason
+    assert all(f.surface == "start" for f in result.outcome.footsteps)
+    # It stood: after the stop decision no foot left the ground.
+    assert ctrl.stepped.holding
