@@ -42,6 +42,7 @@ from stepstone.perception.grid import GridGeometry
 from stepstone.perception.oracle import oracle_foothold_map
 from stepstone.perception.pipeline import PerceptionPipeline
 from stepstone.perception.points import BasePose
+from stepstone.perception.segmentation import SegmentationConfig
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -180,9 +181,10 @@ class CameraFootholds:
         camera: DepthCameraConfig,
         robot_model: Any,
         start_region_x_m: tuple[float, float] | None = None,
+        segmentation: SegmentationConfig | None = None,
     ) -> None:
         noise = DepthNoiseModel(camera.noise, _focal_px(camera, robot_model))
-        self.pipeline = PerceptionPipeline(robot_model, noise)
+        self.pipeline = PerceptionPipeline(robot_model, noise, segmentation=segmentation)
         self.start_region_x_m = start_region_x_m
         self.frames = 0
 

@@ -82,7 +82,9 @@ class StoneTrotController(TrotController):
             )
         else:
             model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
-            self.footholds_source = CameraFootholds(cfg.camera, model, cfg.start_region_x_m)
+            self.footholds_source = CameraFootholds(
+                cfg.camera, model, cfg.start_region_x_m, cfg.segmentation
+            )
         self._path_y = 0.0  # the course's centre line (the robot starts on it, yaw 0)
         self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
         self._planned_step = -1

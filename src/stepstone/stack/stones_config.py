@@ -11,6 +11,7 @@ from typing import Any
 
 from stepstone.errors import ConfigError, check_choice, check_range
 from stepstone.estimation.base_estimator import BaseEstimatorConfig
+from stepstone.perception.segmentation import SegmentationConfig
 from stepstone.planning.footstep_types import FootstepPlannerConfig
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -32,6 +33,11 @@ class StoneTrotConfig:
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
         mounts this one on the world).
+    segmentation: the map's steppable segmentation. Its drop test (a cell whose points
+        fall below its level holds a slot) is off here: on the estimated pose it reads
+        the trunk height's residual error (millimetres, varying from frame to frame) as
+        drops and erases whole stones ahead (measured: with it the full stack stopped at
+        0.4–1.7 m on aligned seeds 0 and 1 for want of a mask; without it both crossed).
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
@@ -50,6 +56,9 @@ class StoneTrotConfig:
     map_source: str = "camera"
     estimator: BaseEstimatorConfig = field(default_factory=BaseEstimatorConfig)
     camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+    segmentation: SegmentationConfig = field(
+        default_factory=lambda: SegmentationConfig(max_drop_fraction=None)
+    )
     margin_m: float = 0.05
     start_region_x_m: tuple[float, float] | None = (-0.6, 0.30)
     stop_hold_s: float = 1.0
