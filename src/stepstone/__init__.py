@@ -5,7 +5,8 @@ A Unitree A1 in MuJoCo trots across stepping stones (Agrawal et al., ICRA 2022).
 Packages in layers (:data:`LAYERS`, top to bottom); a module imports only packages of a
 lower layer (and its own package) — ``tests/architecture/test_layers.py`` enforces it::
 
-    cli                the ``stepstone`` command (``cli_library``: its ``library`` commands)
+    cli                the ``stepstone`` commands (``cli_common``: their options and error
+                       handling; ``cli_library``: the ``library`` commands)
     experiments        one trial to a folder, perception runs, campaigns
     stack              whole controllers assembled from the parts below; the registry
     control, planning, stance MPCs, swing/stance legs | gait schedule, references,
@@ -41,7 +42,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"control", "planning", "trajopt"}),
     frozenset({"stack"}),
     frozenset({"experiments"}),
-    frozenset({"cli_library"}),
+    frozenset({"cli_common", "cli_library"}),
     frozenset({"cli"}),
 )
 

@@ -32,7 +32,9 @@ class StoneTrotConfig:
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
-        mounts this one on the world).
+        mounts this one on the world); default the D435 model at 212 × 120 and 15 Hz, a
+        quarter of the pixels and half the rate of the perception default (424 × 240,
+        30 Hz), for speed: rendering is the stack's largest cost.
     segmentation: the map's steppable segmentation. Its drop test (a cell whose points
         fall below its level holds a slot) is off here: on the estimated pose it reads
         the trunk height's residual error (millimetres, varying from frame to frame) as
@@ -55,7 +57,9 @@ class StoneTrotConfig:
     state_source: str = "estimator"
     map_source: str = "camera"
     estimator: BaseEstimatorConfig = field(default_factory=BaseEstimatorConfig)
-    camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
+    camera: DepthCameraConfig = field(
+        default_factory=lambda: DepthCameraConfig(width=212, height=120, rate_hz=15.0)
+    )
     segmentation: SegmentationConfig = field(
         default_factory=lambda: SegmentationConfig(max_drop_fraction=None)
     )
