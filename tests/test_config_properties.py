@@ -46,6 +46,7 @@ from stepstone.sim.types import Outcome, OutcomeKind
 from stepstone.sim.video import VideoConfig
 from stepstone.sim.world import World, WorldConfig
 from stepstone.stack.registry import CommandRange, controller_names
+from stepstone.stack.stones_config import StoneTrotConfig
 from stepstone.stack.trot_config import TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
 
@@ -71,6 +72,7 @@ CONFIGS: tuple[type, ...] = (
     InEKFConfig,
     BaseEstimatorConfig,
     FootstepPlannerConfig,
+    StoneTrotConfig,
 )
 
 SETTINGS = settings(

@@ -22,6 +22,7 @@ from stepstone.stack.registry import (
     controllers_table,
     make_controller,
 )
+from stepstone.stack.stones_config import StoneTrotConfig
 from stepstone.stack.trot import TrotController
 from stepstone.stack.trot_config import TrotControllerConfig
 from stepstone.terrain import TerrainConfig, make_terrain
@@ -32,12 +33,13 @@ TROTS = {
     "gvmpc-library": ("gvmpc", "library"),
     "convex-library": ("convex", "library"),
 }
+STONES = {"gvmpc-stones": "gvmpc", "jacobian-library": "convex"}  # name: the stance MPC
 
 
 def test_the_names_and_their_default_configurations() -> None:
     """The names `stepstone run --controller` has always taken, with the settings it ran:
     the trots command 0.25 m/s forward (the CLI's --vx default) and nothing else."""
-    assert controller_names() == ("stand", *TROTS)
+    assert controller_names() == ("stand", *TROTS, *STONES)
     assert controller_entry("stand").default_config == StandingConfig()
     assert not controller_entry("stand").needs_oracle
     for name, (mpc, reference) in TROTS.items():
@@ -46,16 +48,25 @@ def test_the_names_and_their_default_configurations() -> None:
         assert entry.default_config == TrotControllerConfig(
             mpc=mpc, reference=reference, command=VelocityCommand(vx_mps=0.25)
         )
+    for name, mpc in STONES.items():
+        entry = controller_entry(name)
+        cfg = entry.default_config
+        assert isinstance(cfg, StoneTrotConfig) and entry.takes_course and entry.description
+        assert cfg.trot.mpc == mpc and cfg.trot.command == VelocityCommand(vx_mps=0.25)
+        # The robot's own sensors by default: no ground truth, the camera mounted.
+        assert entry.world_needs(cfg) == (False, cfg.camera)
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_every_controller_builds_and_steps(name: str) -> None:
     entry = controller_entry(name)
-    world = World(
-        make_terrain(TerrainConfig(kind="flat", seed=0)), WorldConfig(oracle=entry.needs_oracle)
-    )
-    controller = entry.make()
-    assert controller.config == entry.default_config  # type: ignore[attr-defined]
+    terrain = make_terrain(TerrainConfig(kind="flat", seed=0))
+    oracle, camera = entry.world_needs(entry.default_config)
+    world = World(terrain, WorldConfig(oracle=oracle, camera=camera))
+    controller = entry.make(terrain=terrain)
+    # A stone trot's whole configuration is ``stones`` (``config`` is its trot's).
+    made = getattr(controller, "stones", getattr(controller, "config", None))
+    assert made == entry.default_config
     result = run_trial(world, controller, RunConfig(duration_s=0.1))
     assert result.outcome.kind is OutcomeKind.TIMEOUT, result.outcome.reason
     assert result.log is not None and np.isfinite(result.log.arrays()["torques"]).all()
@@ -101,7 +112,9 @@ def test_the_table_lists_every_controller_with_its_description() -> None:
 def test_the_config_text_is_toml_that_reads_back(name: str) -> None:
     entry = controller_entry(name)
     cfg = entry.default_config
-    if name != "stand":
+    if name in STONES:
+        cfg = apply_overrides(cfg, {"trot.mpc_config.horizon": 8, "planner.max_lag_m": 0.25})
+    elif name != "stand":
         cfg = apply_overrides(cfg, {"mpc_config.horizon": 8, "command.yaw_rate_radps": 0.5})
     data = tomllib.loads(config_text(name, cfg))
     assert data.pop("controller") == name

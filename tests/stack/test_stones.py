@@ -59,7 +59,7 @@ def test_the_full_stack_runs_on_its_own_sensors() -> None:
     _, ctrl, result = _trial(tc, StoneTrotConfig(), 1.0)
     assert not StoneTrotConfig().needs_oracle
     assert result.outcome.kind is OutcomeKind.TIMEOUT
-    assert ctrl.footholds_source.frames >= 29  # 30 Hz for 1 s
+    assert ctrl.footholds_source.frames == 16  # the stack camera: 15 Hz, t = 0 included
     assert len(ctrl.plans) >= 4 and ctrl.last_map is not None
     assert ctrl.last_map.any_steppable
     est = ctrl.state_source.estimate

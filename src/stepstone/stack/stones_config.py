@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from stepstone.errors import ConfigError, check_choice, check_range
+from stepstone.errors import ConfigError, check_choice, check_fields, check_range
 from stepstone.estimation.base_estimator import BaseEstimatorConfig
 from stepstone.perception.segmentation import SegmentationConfig
 from stepstone.planning.footstep_types import FootstepPlannerConfig
@@ -69,6 +69,7 @@ class StoneTrotConfig:
     max_position_std_m: float = 0.25
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.trot.reference != "library":
             raise ConfigError(
                 f"trot.reference={self.trot.reference!r}: the stone trot selects gaits "
