@@ -15,7 +15,9 @@ schedule, MPC, swing and stance legs) with three parts swapped in:
   γ(l0, l1) — the MPC's reference, its CoM velocity re-targeted to the chosen steps;
 * the **controlled stop**: when the planner finds no reachable foothold sequence (a gap
   wider than the largest step, ground the camera has not seen) or the estimator's
-  position uncertainty grows past ``max_position_std_m``, the robot keeps all four feet
+  velocity uncertainty grows past ``max_velocity_std_mps`` (a diverging filter: its
+  position and yaw σ grow without bound by nature, and the map lives in its frame, so
+  they are no criterion), the robot keeps all four feet
   on their stones, holds its trunk over them, and after ``stop_hold_s`` reports
   ``stop_reason`` — the run loop then ends the trial as ``stopped``. It never steps blind.
 
@@ -182,11 +184,11 @@ class StoneTrotController(TrotController):
         cov = self.state_source.covariance
         if cov is None:
             return ""
-        std = float(np.sqrt(np.max(np.diag(cov)[6:9])))
-        if std > self.stones.max_position_std_m:
+        std = float(np.sqrt(np.max(np.diag(cov)[3:6])))  # (R, v, p): the velocity block
+        if std > self.stones.max_velocity_std_mps:
             return (
-                f"the estimator's position σ {std:.3f} m exceeds max_position_std_m="
-                f"{self.stones.max_position_std_m:g} m: stopping rather than stepping blind"
+                f"the estimator's velocity σ {std:.3f} m/s exceeds max_velocity_std_mps="
+                f"{self.stones.max_velocity_std_mps:g} m/s: stopping rather than stepping blind"
             )
         return ""
 
