@@ -90,3 +90,14 @@ def test_a_gap_wider_than_the_largest_step_ends_stopped_not_in_the_gap() -> None
     assert all(f.surface == "start" for f in result.outcome.footsteps)
     # It stood: after the stop decision no foot left the ground.
     assert ctrl.stepped.holding
+
+
+@pytest.mark.slow
+def test_the_full_stack_crosses_an_aligned_course_on_its_own_sensors() -> None:
+    """Estimator, camera, elevation map, planner, library gaits, GVMPC — no ground truth
+    reaches the controller — across a seeded aligned course with narrow gaps."""
+    tc = TerrainConfig(kind="aligned", seed=100, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    _, ctrl, result = _trial(tc, StoneTrotConfig(), 20.0)
+    assert result.outcome.kind is OutcomeKind.SUCCESS, result.outcome.reason
+    assert "gap" not in [f.surface for f in result.outcome.footsteps]
+    assert ctrl.footholds_source.frames > 150  # the camera map, 15 Hz
