@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from stepstone.errors import ConfigError, SensorError
 from stepstone.perception import (
@@ -82,6 +83,31 @@ def test_variance_grows_with_translation_and_rotation() -> None:
     np.testing.assert_allclose(emap.variance_at(xy), v0 + 2e-4 * 0.1 + 5e-4 * 0.2)
     emap.move_with(_pose(0.1, yaw=0.2))  # no motion, no noise
     np.testing.assert_allclose(emap.variance_at(xy), v0 + 2e-4 * 0.1 + 5e-4 * 0.2)
+
+
+def test_a_trot_s_sway_adds_no_motion_noise() -> None:
+    # 20 s of a trot in place at 15 Hz: the trunk bobs ±1 cm, rocks ±3° in roll and pitch,
+    # wobbles ±2° in yaw and sways ±1 cm sideways — none of it is travel (the frame-by-
+    # frame 3-D path of it is metres and radians). Then 0.5 m of walking forward adds
+    # its 0.5 m (counted in steps of motion_noise_step_m, so up to one step short).
+    cfg = ElevationMapConfig()
+    emap = ElevationMap(cfg)
+    xy = np.array([[0.31, 0.11], [0.51, -0.21]])  # cell centres, not their corners
+    emap.update(PointCloud(np.c_[xy, [0.0, 0.0]], np.full(2, 1e-6)), _pose(0.0))
+    v0 = emap.variance_at(xy)
+    assert np.isfinite(v0).all()
+    for k in range(300):
+        phase = 2 * math.pi * 2.5 * k / 15.0 + 0.7 * k  # 2.5 Hz steps, aliased by 15 Hz
+        roll, pitch, yaw = 0.05 * math.sin(phase), 0.05 * math.cos(phase), 0.035 * math.sin(k)
+        R = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
+        p = np.array([0.0, 0.01 * math.sin(1.3 * k), 0.3 + 0.01 * math.cos(phase)])
+        emap.move_with(BasePose(R, p, np.zeros((6, 6))))
+    np.testing.assert_allclose(emap.variance_at(xy), v0)
+    for k in range(1, 51):
+        emap.move_with(_pose(0.01 * k))
+    added = float(emap.variance_at(xy)[0] - v0[0])
+    per_m = cfg.motion_noise_m2_per_m
+    assert 0.5 * per_m - cfg.motion_noise_step_m * per_m - 1e-12 <= added <= 0.5 * per_m + 1e-12
 
 
 def test_cells_whose_variance_grows_too_large_are_forgotten() -> None:

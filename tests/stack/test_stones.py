@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from stepstone.errors import ConfigError
+from stepstone.perception.self_filter import SelfFilterConfig
 from stepstone.sim.fault_config import FaultConfig
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.sensor_noise_config import SensorNoiseConfig
 from stepstone.sim.types import OutcomeKind, SensorReadings
 from stepstone.sim.world import World, WorldConfig
-from stepstone.stack.sensing import EstimatedState
+from stepstone.stack.sensing import CameraFootholds, EstimatedState
 from stepstone.stack.stones import StoneTrotConfig, StoneTrotController, with_course
 from stepstone.stack.stones_config import stone_world_config
 from stepstone.terrain import TerrainConfig, make_terrain
@@ -221,3 +222,41 @@ def test_the_full_stack_crosses_an_aligned_course_on_its_own_sensors() -> None:
     assert result.outcome.kind is OutcomeKind.SUCCESS, result.outcome.reason
     assert "gap" not in [f.surface for f in result.outcome.footsteps]
     assert ctrl.footholds_source.frames > 150  # the camera map, 15 Hz
+
+
+def _stone_top_heights(ctrl: StoneTrotController, terrain) -> np.ndarray:
+    """Mapped heights of the cells well inside the stones' tops (true height 0), m."""
+    source = ctrl.footholds_source
+    assert isinstance(source, CameraFootholds)
+    snap = source.pipeline.map.snapshot()
+    xy = snap.geometry.centers_xy()[snap.known]
+    inside = terrain.is_steppable(xy, margin_m=0.02) & (xy[:, 0] > 0.3)
+    return snap.height[snap.known][inside]
+
+
+@pytest.mark.slow
+def test_the_legs_the_camera_sees_do_not_reach_the_map() -> None:
+    """The camera sees the front legs; fused, their points stand as 5–15 cm obstacles on
+    the stones (the map keeps the upper envelope) and wipe out the footholds the hind legs
+    need. The self-filter keeps every stone top flat; without it, the legs are there."""
+    tc = TerrainConfig(kind="aligned", seed=4)
+    tops = {}
+    for enabled in (True, False):
+        cfg = replace(StoneTrotConfig(), self_filter=SelfFilterConfig(enabled=enabled))
+        terrain, ctrl, _ = _trial(tc, cfg, 4.0)
+        tops[enabled] = _stone_top_heights(ctrl, terrain)
+        assert tops[enabled].size > 1000
+    assert tops[True].max() < 0.02  # (far edges may read low: range noise, not legs)
+    assert tops[False].max() > 0.05
+
+
+@pytest.mark.slow
+def test_the_full_stack_crosses_the_paper_s_gaps() -> None:
+    """The default course (gaps 7–18 cm, the paper's), full stack, default noise: the hind
+    feet step on stones remembered from the camera, and a crossing that needs a short
+    step first (to reach the next stone within the 0.3 m swing) is taken, not put off."""
+    tc = TerrainConfig(kind="aligned", seed=7)
+    assert course_feasibility(make_terrain(tc)).crossable
+    _, _, result = _trial(tc, StoneTrotConfig(), 25.0)
+    assert result.outcome.kind is OutcomeKind.SUCCESS, result.outcome.reason
+    assert "gap" not in [f.surface for f in result.outcome.footsteps]

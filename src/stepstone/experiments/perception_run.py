@@ -103,7 +103,7 @@ class PerceivingStand:
                 pose = BasePose.from_ground_truth(readings.oracle.base)
             else:
                 pose = BasePose.from_estimate(estimate)
-            self.pipeline.integrate(image, pose)
+            self.pipeline.integrate(image, pose, readings.q_joints)
             self.last_image, self.n_frames = image, self.n_frames + 1
         return self.stand.step(t_s, readings)
 

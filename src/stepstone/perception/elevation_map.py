@@ -61,8 +61,14 @@ class ElevationMapConfig:
         min_variance_m2: floor of a cell's variance. Allowed [0, 1e-2].
         max_variance_m2: a cell whose variance grows past this is forgotten. Allowed
             (0, 10].
-        motion_noise_m2_per_m: variance added per metre the base moves. Allowed [0, 1].
-        motion_noise_m2_per_rad: variance added per radian the base turns. Allowed [0, 1].
+        motion_noise_m2_per_m: variance added per metre the base moves along the ground
+            (horizontally: the trunk's bobbing adds none). Allowed [0, 1].
+        motion_noise_m2_per_rad: variance added per radian the base turns about the
+            vertical (yaw: its rocking in roll and pitch adds none). Allowed [0, 1].
+        motion_noise_step_m, motion_noise_step_rad: the motion is counted in steps of at
+            least this distance (or yaw), from the pose where it was last counted: a trunk
+            that sways by a centimetre about its way, or wobbles in yaw by the trot's
+            ±2°, adds nothing. Allowed [0, 1].
         quadrant_max_xy_std_cells: a point tells on which side of its cell's centre the
             cell's level lies (``ElevationSnapshot.covers_center``) only if its horizontal
             std (``PointCloud.var_xy_m2``) is at most this many cells. Allowed [0, 10].
@@ -78,6 +84,8 @@ class ElevationMapConfig:
     max_variance_m2: float = 0.05**2
     motion_noise_m2_per_m: float = 1e-4
     motion_noise_m2_per_rad: float = 1e-4
+    motion_noise_step_m: float = 0.03
+    motion_noise_step_rad: float = 0.1
     quadrant_max_xy_std_cells: float = 0.2
 
     def __post_init__(self) -> None:
@@ -99,6 +107,8 @@ class ElevationMapConfig:
         check_range("max_variance_m2", self.max_variance_m2, 1e-12, 10.0)
         check_range("motion_noise_m2_per_m", self.motion_noise_m2_per_m, 0.0, 1.0)
         check_range("motion_noise_m2_per_rad", self.motion_noise_m2_per_rad, 0.0, 1.0)
+        check_range("motion_noise_step_m", self.motion_noise_step_m, 0.0, 1.0)
+        check_range("motion_noise_step_rad", self.motion_noise_step_rad, 0.0, 1.0)
         check_range("quadrant_max_xy_std_cells", self.quadrant_max_xy_std_cells, 0.0, 10.0)
 
     @property
@@ -174,12 +184,13 @@ class ElevationMap:
         }
         self._grid = RollingGrid(self.config.resolution_m, self.config.shape, layers)
         self._last_pose: BasePose | None = None
+        self._noise_anchor: BasePose | None = None  # where the motion noise last counted
         self.n_frames = 0
 
     def reset(self) -> None:
         """Forget every cell and the last pose."""
         self._grid.clear()
-        self._last_pose = None
+        self._last_pose = self._noise_anchor = None
         self.n_frames = 0
 
     @property
@@ -197,19 +208,30 @@ class ElevationMap:
         return (round(cx / h - nx / 2), round(cy / h - ny / 2))
 
     def move_with(self, pose: BasePose) -> int:
-        """Re-centre on ``pose`` and add the motion noise since the last pose; returns the
+        """Re-centre on ``pose`` and add the motion noise of the way travelled; returns the
         number of cells cleared by the move."""
         if self._last_pose is None:
             self._grid.clear()
             self._grid.start = self.window_start_for(pose)
-            self._last_pose = pose
+            self._last_pose = self._noise_anchor = pose
             return 0
         cleared = self._grid.move_to(self.window_start_for(pose))
-        prev = self._last_pose
-        dist = math.dist(pose.p_world.tolist(), prev.p_world.tolist())
-        cos_angle = 0.5 * (np.trace(prev.R_world_body.T @ pose.R_world_body) - 1.0)
-        angle = float(np.arccos(np.clip(cos_angle, -1.0, 1.0)))
+        self._last_pose = pose
+        # The drift the noise stands for is the pose's unobservable part: position along
+        # the ground and yaw. Roll, pitch and height are observed (gravity, the legs). And
+        # it grows with the way travelled, not with the trunk's sway from step to step:
+        # the motion is counted from an anchor pose, moved on once the base is
+        # ``motion_noise_step_m`` (or ``_rad``) away from it. Counted frame by frame
+        # in 3-D, a slow 20 s trot over 1.5 m of stones added the noise of 4 m and
+        # forgot the stones its hind feet were about to use.
+        anchor = self._noise_anchor
+        assert anchor is not None
         cfg = self.config
+        dist = math.dist(pose.p_world[:2].tolist(), anchor.p_world[:2].tolist())
+        angle = abs(math.remainder(pose.yaw_rad - anchor.yaw_rad, math.tau))
+        if dist < cfg.motion_noise_step_m and angle < cfg.motion_noise_step_rad:
+            return cleared
+        self._noise_anchor = pose
         noise = cfg.motion_noise_m2_per_m * dist + cfg.motion_noise_m2_per_rad * angle
         var = self._grid.layers["variance"]
         if noise > 0.0:
@@ -219,7 +241,6 @@ class ElevationMap:
                 var[forget] = np.inf
                 for name, fill in _FORGET.items():
                     self._grid.layers[name][forget] = fill
-        self._last_pose = pose
         return cleared
 
     def integrate(self, cloud: PointCloud) -> FusionStats:

@@ -21,6 +21,7 @@ from stepstone.perception.footholds import FootholdMap
 from stepstone.perception.fusion import FusionStats
 from stepstone.perception.points import BasePose, CameraExtrinsics, camera_points_to_world
 from stepstone.perception.segmentation import SegmentationConfig, segment_steppable
+from stepstone.perception.self_filter import SelfFilter, SelfFilterConfig
 from stepstone.sim.depth_image import DepthImage, camera_frame_points
 from stepstone.sim.depth_noise import DepthNoiseModel
 from stepstone.sim.types import FloatArray
@@ -42,15 +43,30 @@ class PerceptionPipeline:
         noise_model: DepthNoiseModel,
         map_config: ElevationMapConfig | None = None,
         segmentation: SegmentationConfig | None = None,
+        self_filter: SelfFilterConfig | None = None,
     ) -> None:
         self.extrinsics = CameraExtrinsics.from_mujoco(model)
         self.noise_model = noise_model
         self.map = ElevationMap(map_config or ElevationMapConfig())
         self.segmentation = segmentation or SegmentationConfig()
+        self.self_filter = SelfFilter(model, self_filter)
+        self.self_points = 0  # points dropped as the robot's own body, all frames
 
-    def integrate(self, image: DepthImage, pose: BasePose) -> FusionStats:
-        """Fuse one depth image, seen from ``pose`` (estimated or true), into the map."""
+    def integrate(
+        self, image: DepthImage, pose: BasePose, q_joints: FloatArray | None = None
+    ) -> FusionStats:
+        """Fuse one depth image, seen from ``pose`` (estimated or true), into the map.
+
+        ``q_joints``: the 12 joint angles when the image was captured (rad); given, the
+        points on the robot's own body are dropped first (:mod:`.self_filter`)."""
         points = camera_frame_points(image)
+        if q_joints is not None and self.self_filter.config.enabled:
+            ext = self.extrinsics
+            body = optical_to_mujoco_camera(points) @ ext.R_body_cam.T + ext.p_body_cam
+            own = self.self_filter.body_mask(body, q_joints)
+            if own.any():
+                self.self_points += int(own.sum())
+                points = points[~own]
         depth = points[:, 2]
         # Depth noise acts on the optical-axis depth d; along the ray of length |c| it is
         # sigma_d |c| / d (points.py's convention for var_range).

@@ -45,6 +45,7 @@ from stepstone.perception.oracle import oracle_foothold_map
 from stepstone.perception.pipeline import PerceptionPipeline
 from stepstone.perception.points import BasePose
 from stepstone.perception.segmentation import SegmentationConfig
+from stepstone.perception.self_filter import SelfFilterConfig
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -202,13 +203,33 @@ class CameraFootholds:
         robot_model: Any,
         start_region_x_m: tuple[float, float] | None = None,
         segmentation: SegmentationConfig | None = None,
+        self_filter: SelfFilterConfig | None = None,
     ) -> None:
         noise = DepthNoiseModel(camera.noise, _focal_px(camera, robot_model))
-        self.pipeline = PerceptionPipeline(robot_model, noise, segmentation=segmentation)
+        self.pipeline = PerceptionPipeline(
+            robot_model, noise, segmentation=segmentation, self_filter=self_filter
+        )
         self.start_region_x_m = start_region_x_m
         self.frames = 0
+        # Recent (t_s, encoder angles): the legs as they stood when an image was captured.
+        self._joints: deque[tuple[float, FloatArray]] = deque(maxlen=POSE_HISTORY_LENGTH)
+
+    def observe(self, readings: SensorReadings) -> None:
+        """Keep this reading's joint angles (call on every reading, image or not: a late
+        image is filtered with the legs of its capture time)."""
+        if self._joints and self._joints[-1][0] == readings.t_s:
+            return
+        self._joints.append((readings.t_s, np.array(readings.q_joints, dtype=np.float64)))
+
+    def joints_at(self, t_s: float) -> FloatArray | None:
+        """The encoder angles of the last reading at or before ``t_s`` (or the oldest kept)."""
+        if not self._joints:
+            return None
+        times = [j[0] for j in self._joints]
+        return self._joints[max(0, bisect.bisect_right(times, t_s + 1e-9) - 1)][1]
 
     def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
+        self.observe(readings)
         image = readings.depth
         if image is None:
             return
@@ -216,7 +237,7 @@ class CameraFootholds:
             if readings.oracle is None:
                 raise ConfigError("the pose oracle needs WorldConfig(oracle=True)")
             pose = BasePose.from_ground_truth(readings.oracle.base)
-        self.pipeline.integrate(image, pose)
+        self.pipeline.integrate(image, pose, self.joints_at(image.t_s))
         self.frames += 1
 
     def footholds(self, ground_height_m: float = 0.0) -> FootholdMap:
@@ -238,6 +259,9 @@ class OracleFootholds:
         geometry = GridGeometry((x0 - 0.5, -1.0), resolution_m, (n_x, n_y))
         self._map = oracle_foothold_map(terrain, geometry, margin_m)
         self.frames = 0
+
+    def observe(self, readings: SensorReadings) -> None:
+        return None
 
     def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
         return None

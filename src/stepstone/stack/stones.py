@@ -75,7 +75,7 @@ class StoneTrotController(TrotController):
         else:
             model = mujoco.MjModel.from_xml_string(mjcf.robot_xml())
             self.footholds_source = CameraFootholds(
-                cfg.camera, model, cfg.start_region_x_m, cfg.segmentation
+                cfg.camera, model, cfg.start_region_x_m, cfg.segmentation, cfg.self_filter
             )
         self._path_y = 0.0  # the course's centre line (the robot starts on it, yaw 0)
         self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
@@ -118,6 +118,7 @@ class StoneTrotController(TrotController):
         self._last_image_t_s = readings.t_s  # the stream's age counts from the start
         self._planned_step = -1
         self._hold_since_s = None
+        self._pace_tau_s = None
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
         self.velocity_log.clear()
@@ -128,6 +129,7 @@ class StoneTrotController(TrotController):
             return self._base  # reset() and the first step() share one reading
         self._base = self.state_source.update(readings)
         self._base_t = readings.t_s
+        self.footholds_source.observe(readings)
         if readings.depth is not None:  # the map's pose only when an image arrives,
             pose = self.state_source.pose(readings.depth.t_s)  # taken when it was captured
             self.footholds_source.update(readings, pose)
@@ -161,6 +163,7 @@ class StoneTrotController(TrotController):
             # A late camera (latency): stand until its first image is in the map rather
             # than plan on ground it has not shown yet; past max_image_age_s it is lost.
             self._planned_step = -1
+            self._pace_tau_s = None  # waiting for the camera is no lag
             if not self.holding:
                 self._stand(p_feet_world)
             return
@@ -174,7 +177,7 @@ class StoneTrotController(TrotController):
             t_td = (step + 1) * self.stepped.step_period_s - tau_s  # end of this step's DS
             nominal = nominal_steps(
                 p_feet_world[:, 0],
-                float(base.p_world[0]),
+                self._paced_x(tau_s, float(base.p_world[0])),
                 step,
                 cfg.planner.n_steps,
                 self.stepped.step_period_s,
@@ -201,6 +204,26 @@ class StoneTrotController(TrotController):
         self.stop_decision = reason
         self._hold_since_s = tau_s
         self._stand(p_feet_world)
+
+    def _paced_x(self, tau_s: float, trunk_x_m: float) -> float:
+        """Where the commanded progression puts the trunk now, m: the nominal steps are
+        planned from it. It advances at the commanded speed and never falls behind the
+        trunk, nor runs more than ``pace_lead_max_m`` ahead of it. Planned from the trunk
+        itself, a robot that marks time before a gap (steps of 0 cost less than the long
+        crossing step) plans from a standing trunk again at the next step, and again:
+        it never crosses. From the pace, its nominal steps lengthen while it waits, until
+        the crossing is the cheapest plan (or the lag bound says it is blocked)."""
+        vx = self.config.command.vx_mps
+        if self._pace_tau_s is None:
+            pace = trunk_x_m
+        else:
+            pace = self._pace_x_m + vx * (tau_s - self._pace_tau_s)
+        pace = min(max(pace, trunk_x_m), trunk_x_m + self.stones.pace_lead_max_m)
+        self._pace_x_m, self._pace_tau_s = pace, tau_s
+        return pace
+
+    _pace_x_m = 0.0
+    _pace_tau_s: float | None = None
 
     def _stand(self, p_feet_world: FloatArray) -> None:
         """Hold the trunk at its height over all four feet where they are."""

@@ -12,6 +12,7 @@ from typing import Any
 from stepstone.errors import ConfigError, check_choice, check_fields, check_range
 from stepstone.estimation.base_estimator import BaseEstimatorConfig
 from stepstone.perception.segmentation import SegmentationConfig
+from stepstone.perception.self_filter import SelfFilterConfig
 from stepstone.planning.footstep_types import FootstepPlannerConfig
 from stepstone.planning.nominal_reference import VelocityCommand
 from stepstone.sim.depth_config import DepthCameraConfig
@@ -55,10 +56,21 @@ class StoneTrotConfig:
         the trunk height's residual error (millimetres, varying from frame to frame) as
         drops and erases whole stones ahead (measured: with it the full stack stopped at
         0.4–1.7 m on aligned seeds 0 and 1 for want of a mask; without it both crossed).
+    self_filter: the points of the robot's own legs in its depth images, dropped before
+        they reach the map (:mod:`stepstone.perception.self_filter`; ``enabled=False``
+        fuses them, as stepstone did before: the legs' points poison the stones' cells).
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
         for no prior. The run sets it from the course.
+    pace_lead_max_m: how far the commanded progression (the trunk x the nominal steps are
+        planned from) may run ahead of the trunk when the robot falls behind it, m: a robot
+        marking time before a gap sees its nominal steps lengthen by up to this much, so
+        the long crossing step becomes the plan (:meth:`StoneTrotController._paced_x`).
+        Allowed [0, 0.5]; 0 plans from the trunk itself. Default 5 cm: on 12 courses
+        where planning from the trunk marked time until the time limit or a stop, 11
+        crossed; a 15 cm lead lengthened every crossing into two long steps whose
+        0.7 m/s trunk surge left a hind swing short (12 of 12 fell into a gap).
     stop_hold_s: how long the robot stands after deciding to stop before it reports it, s.
     max_image_age_s: with the camera map, how long without a depth image the robot goes
         on stepping, s; past it (a lost camera stream) it stops rather than step on a map
@@ -84,8 +96,10 @@ class StoneTrotConfig:
     segmentation: SegmentationConfig = field(
         default_factory=lambda: SegmentationConfig(max_drop_fraction=None)
     )
+    self_filter: SelfFilterConfig = field(default_factory=SelfFilterConfig)
     margin_m: float = 0.05
     start_region_x_m: tuple[float, float] | None = (-0.6, 0.30)
+    pace_lead_max_m: float = 0.05
     stop_hold_s: float = 1.0
     max_image_age_s: float = 0.5
     max_velocity_std_mps: float = 0.3
@@ -101,6 +115,7 @@ class StoneTrotConfig:
         check_choice("map_source", self.map_source, MAP_SOURCES)
         check_range("margin_m", self.margin_m, 0.0, 0.5)
         check_range("stop_hold_s", self.stop_hold_s, 0.0, 10.0)
+        check_range("pace_lead_max_m", self.pace_lead_max_m, 0.0, 0.5)
         check_range("max_velocity_std_mps", self.max_velocity_std_mps, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         if self.start_region_x_m is not None:
