@@ -162,6 +162,22 @@ def test_unseen_footholds_are_reported_unknown_not_gap() -> None:
     assert FootstepPlanner().plan(FEET0, "FL+RR", 0.15, short).foot_blocked == ("unknown",) * 4
 
 
+def test_unseen_ground_beyond_the_known_swings_does_not_stop_the_plan() -> None:
+    # Mapped and steppable to x = 0.2, unseen beyond: of the nominal 0.15 m swings the
+    # first two can land on mapped ground (the second short), the third cannot.
+    fmap = rect_map([(-1.0, 0.2, -0.5, 0.5)], x_range=(-1.0, 0.21))
+    plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, fmap)
+    assert plan.feasible and plan.reason == ""
+    assert "unknown" in plan.foot_blocked and not plan.foot_feasible.all()
+    assert plan.planned[:4].all()  # every foot's first two swings (steps 0–3)
+    assert_planned_steppable(plan, fmap, fmap)
+    # Demanding the whole look-ahead known, it stops as before.
+    strict = FootstepPlanner(FootstepPlannerConfig(known_swings=3))
+    assert not strict.plan(FEET0, "FL+RR", 0.15, fmap).feasible
+    with pytest.raises(ConfigError, match="known_swings"):
+        FootstepPlannerConfig(known_swings=4)
+
+
 def test_nominal_steps_beyond_the_range_are_reported() -> None:
     plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.4, strips((-1.0, 3.0)))
     assert not plan.feasible and plan.blocked == "range"

@@ -91,3 +91,31 @@ def test_nominal_steps_place_each_foot_at_the_trunk_plus_its_offset(library: Gai
     # A foot's later steps follow the trunk: one trunk advance per two steps.
     assert out[2, 0] == pytest.approx(0.25 * 2 * 0.18)
     assert out[3, 1] == pytest.approx(0.25 * 2 * 0.18)
+
+
+def test_a_gait_switch_is_continuous_in_velocity(library: GaitLibrary) -> None:
+    # From equal 0.1 m steps to a long crossing (0.28 m, then 0.28 m): the new γ starts
+    # at a different speed; the reference keeps the old one's at the switch and reaches
+    # the new γ's after blend_s.
+    ref = _reference(library)
+    ref.select(0, np.array([0.1, 0.1]), np.array([0.1, 0.1]), tau_s=0.0)
+    t_switch = ref.step_period_s
+    here = RigidBodyState(np.array([1.0, 0.0, 0.3]), np.zeros(3), np.eye(3), np.zeros(3))
+    before = ref.trajectory(here, t_switch)[0].v_world
+    new = ref.select(1, np.array([0.28, 0.28]), np.array([0.28, 0.28]), tau_s=t_switch)
+    jump = new.evaluate_in_phase(0, 0.0).v_world - before
+    assert abs(jump[0]) > 0.1  # what the switch would be without the blend
+    traj = ref.trajectory(here, t_switch)
+    np.testing.assert_allclose(traj[0].v_world, before, atol=1e-12)
+    later = ref.trajectory(here, t_switch + ref.blend_s)[0]
+    np.testing.assert_allclose(later.v_world, ref._gamma(t_switch + ref.blend_s)[1], atol=1e-9)
+    # Within the horizon the velocity changes by no more than the gait's own change.
+    v = np.array([s.v_world[0] for s in traj])
+    g = np.array([ref._gamma(t_switch + k * ref.config.dt_s)[1][0] for k in range(len(traj))])
+    assert np.abs(np.diff(v)).max() <= np.abs(np.diff(g)).max() + abs(jump[0]) * 0.5
+    # Without a selection time, no blend (as before).
+    plain = _reference(library)
+    plain.select(1, np.array([0.28, 0.28]), np.array([0.28, 0.28]))
+    np.testing.assert_allclose(
+        plain.trajectory(here, t_switch)[0].v_world, new.evaluate_in_phase(0, 0.0).v_world
+    )

@@ -141,3 +141,21 @@ def test_no_steppable_cell_near_the_raibert_foothold_is_the_controlled_stop() ->
     assert all(f.surface == "start" for f in result.outcome.footsteps)
     assert not ctrl.plans[-1][1].feasible
     _commanded_targets_on(ctrl, 0.041, terrain)
+
+
+def test_with_a_late_camera_it_waits_for_the_first_image_then_walks() -> None:
+    """100 ms depth latency: the first step's decision would come before the first image
+    (an empty map: a stop on the start platform); it stands until the image is in."""
+    from stepstone.sim.fault_config import FaultConfig
+
+    tc = _small_gaps(3)
+    config = with_course(HeuristicStoneConfig(), tc)
+    terrain = make_terrain(tc)
+    ctrl = HeuristicStoneController(config, terrain=terrain)
+    world_config = dataclasses.replace(
+        stone_world_config(config), faults=FaultConfig(depth_latency_ms=100.0)
+    )
+    result = run_trial(World(terrain, world_config), ctrl, RunConfig(duration_s=2.0))
+    assert result.outcome.kind is OutcomeKind.TIMEOUT, result.outcome.reason
+    assert ctrl.plans and all(step.feasible for _, step in ctrl.plans)
+    assert ctrl.plans[0][0] >= 0.1  # its first decision came with the first image

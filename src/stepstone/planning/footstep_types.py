@@ -51,6 +51,14 @@ class FootstepPlannerConfig:
             trot steps). Allowed [2, 8].
         step_weight: weight of (s − s_nominal)², 1/m². Allowed (0, 1e6].
         lateral_weight: weight of lateral², 1/m². Allowed [0, 1e6].
+        known_swings: how many of a foot's next swings must land on mapped, steppable
+            ground for the plan to go ahead; unmapped ground ("unknown") beyond them does
+            not stop the robot (a gap does). Allowed [1, lookahead_steps_per_foot];
+            ``lookahead_steps_per_foot`` stops on any unmapped cell the look-ahead reaches.
+            Default 2 of the 3: on random courses, where stones off the foot lines leave
+            occluded cells at the far end of the look-ahead, stopping there stopped 6 of 20
+            crossable full-stack trials for good (a standing robot maps nothing new),
+            while two mapped swings still prepare the crossing of a large gap.
         max_lag_m: how far a foot may fall behind its nominal progression (lift-off x
             plus the nominal step lengths so far) before the way ahead counts as blocked,
             m. Allowed [0, 2]. The default, about 1.5 nominal steps at 0.25 m/s, lets a foot
@@ -63,6 +71,7 @@ class FootstepPlannerConfig:
     resolution_m: float = 0.01
     lateral_resolution_m: float = 0.01
     lookahead_steps_per_foot: int = 3
+    known_swings: int = 2
     step_weight: float = 1.0
     lateral_weight: float = 4.0
     max_lag_m: float = 0.2
@@ -90,6 +99,11 @@ class FootstepPlannerConfig:
         n = self.lookahead_steps_per_foot
         if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 8:
             raise ConfigError(f"lookahead_steps_per_foot={n!r}: allowed integers in [2, 8]")
+        k = self.known_swings
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= n:
+            raise ConfigError(
+                f"known_swings={k!r}: allowed integers in [1, lookahead_steps_per_foot={n}]"
+            )
         check_range("step_weight", self.step_weight, 1e-12, 1e6)
         check_range("lateral_weight", self.lateral_weight, 0.0, 1e6)
         check_range("max_lag_m", self.max_lag_m, 0.0, 2.0)
@@ -138,12 +152,15 @@ class FootstepPlan:
         nominal_steps_m: (n_steps, 2) the nominal step lengths planned against, m.
         planned: (n_steps, 2) the touchdown is a chosen steppable foothold (False: the
             foot is blocked before it and held, step length 0).
-        foot_feasible: (4,) per leg, a steppable sequence over its whole look-ahead exists.
+        foot_feasible: (4,) per leg, a steppable sequence over its whole look-ahead exists
+            (False also for a leg blocked by unmapped ground beyond its ``known_swings``,
+            which does not make the plan infeasible).
         foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
         foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
             within its look-ahead (for a blocked leg: where the steppable terrain it can
             reach ends), m.
-        feasible: every leg feasible.
+        feasible: no leg blocked by a gap, the step range, or unmapped ground within its
+            first ``known_swings`` swings.
         reason: "" when feasible, else one sentence per blocked leg.
         cost: the objective Σ w_s (s − s_nominal)² + w_lat lateral² of the planned steps.
     """

@@ -32,7 +32,10 @@ A foot that cannot keep within ``max_lag_m`` of its nominal progression over the
 is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
 seen (``"unknown"``: cells of unknown height or off the map), or nominal steps longer than
 the range allows (``"range"``). Then ``feasible`` is False and ``reason`` says which foot,
-where and why: the closed loop should make a controlled stop, never a blind step. Its
+where and why: the closed loop should make a controlled stop, never a blind step — except
+for unseen ground beyond a foot's first ``known_swings`` swings: those land on mapped
+stones, and what lies beyond is mapped as the robot walks on (standing, it would never
+be; a gap found there later is still a controlled stop, from stones). Its
 targets are still steppable: the best footholds up to where it is blocked, then held
 (step length 0, ``planned`` False). Note the criterion is progress: when the nominal
 progression over the look-ahead is shorter than ``max_lag_m`` (a very slow command),
@@ -234,7 +237,12 @@ class FootstepPlanner:
         lateral[rows, cols] = r.lateral_m
         planned[rows, cols] = r.planned
         assert all(code in BLOCK_CODES for code in r.blocked)
-        reasons = [self._reason(leg, r, feet[leg], rows[leg]) for leg in range(4) if r.blocked[leg]]
+        known = self.config.known_swings
+        stops = [
+            bool(code) and (code != "unknown" or int(r.planned[leg].sum()) < known)
+            for leg, code in enumerate(r.blocked)
+        ]
+        reasons = [self._reason(leg, r, feet[leg], rows[leg]) for leg in range(4) if stops[leg]]
         return FootstepPlan(
             first_swing=first_swing,
             swing_legs=swing_legs,

@@ -5,7 +5,9 @@ planner (:mod:`stepstone.planning.footsteps`) gives the step lengths of this ste
 of the next, l1; :meth:`SteppedGaitReference.select` queries the library for γ(l0, l1)
 (its first swing the pair the schedule swings now) and the reference over the MPC horizon
 is that gait's CoM trajectory from its own start — so the CoM velocity is re-targeted to
-the chosen steps (slower before a short step, faster over a long one).
+the chosen steps (slower before a short step, faster over a long one). A switch is
+continuous in velocity: the step between the old γ's velocity and the new one's at the
+switch is blended out over one trot step (:meth:`SteppedGaitReference.select`).
 
 Timing: the trot keeps the fixed :class:`~stepstone.planning.gait_schedule.TrotSchedule`
 of the equal-step gait at the commanded speed; γ is evaluated by the schedule's phase and
@@ -111,6 +113,8 @@ class SteppedGaitReference:
         self._hold_z: float | None = None
         self.path_gain_per_s = 1.0
         self.max_path_speed_mps = 0.1
+        self._blend_dv = np.zeros(3)  # the last switch's velocity step (gait frame), m/s
+        self._blend_from_s = 0.0
 
     @property
     def step_period_s(self) -> float:
@@ -121,16 +125,45 @@ class SteppedGaitReference:
         """The schedule step at schedule time ``tau_s``."""
         return math.floor(tau_s / self._step_s + 1e-9)
 
-    def select(self, step: int, l0: FloatArray, l1: FloatArray) -> GaitParameters:
+    def select(
+        self, step: int, l0: FloatArray, l1: FloatArray, tau_s: float | None = None
+    ) -> GaitParameters:
         """γ(l0, l1) for schedule step ``step`` (its first swing the pair the schedule
-        swings then); the reference follows it from that step's start."""
+        swings then); the reference follows it from that step's start.
+
+        ``tau_s``: the schedule time of the selection. Given, and a gait already being
+        followed, the switch is made continuous in velocity: the new γ's velocity there
+        differs from the old one's (γ(a, b) ends its first step at the speed its own
+        second step b needs, γ(b, c) starts at the speed of a cycle of b and c: 0.3 m/s
+        apart at a long crossing), and the difference is blended out linearly over
+        ``blend_s`` (its integral moves the reference positions with it)."""
         if step < 0:
             raise ConfigError(f"step={step!r} must be ≥ 0")
         first = FIRST_SWING_OF_STEP[step % 2]
+        old = None
+        if tau_s is not None and self.gait is not None and self._hold_z is None:
+            old = self._gamma(tau_s)[1] + self._blend(tau_s)[1]
         self.gait = self.library.query(l0, l1, first_swing=first).gait
         self._start_step = step
         self._hold_z = None
+        self._blend_dv = np.zeros(3)
+        if old is not None and tau_s is not None:
+            self._blend_dv = old - self._gamma(tau_s)[1]
+            self._blend_from_s = float(tau_s)
         return self.gait
+
+    blend_s = 0.18
+    """How long a gait switch's velocity difference takes to blend out, s (one trot
+    step of the default schedule)."""
+
+    def _blend(self, tau_s: float) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) added to γ at schedule time ``tau_s`` by the last switch's
+        blend: Δv·w(s) with w falling linearly from 1 to 0 over ``blend_s``, and its
+        integral since the switch."""
+        T = self.blend_s
+        s = min(max(tau_s - self._blend_from_s, 0.0), T)
+        w = 1.0 - s / T
+        return self._blend_dv * (0.5 * T * (1.0 - w * w)), self._blend_dv * w
 
     def hold(self, height_m: float) -> None:
         """From now on a standing reference at trunk height ``height_m`` (the stop)."""
@@ -174,7 +207,7 @@ class SteppedGaitReference:
             return [hold] * (n + 1)
         if self.gait is None:
             raise ConfigError("SteppedGaitReference.select() must be called first")
-        p0 = self._gamma(tau_s)[0]
+        p0 = self._gamma(tau_s)[0] + self._blend(tau_s)[0]
         corr = np.zeros(3)
         if path_y_m is not None:
             lim = self.max_path_speed_mps
@@ -182,6 +215,8 @@ class SteppedGaitReference:
         out = []
         for k in range(n + 1):
             p, v, R, omega = self._gamma(tau_s + k * dt)
+            dp, dv = self._blend(tau_s + k * dt)
+            p, v = p + dp, v + dv
             R_ref = Rz @ R
             p_ref = state.p_world + Rz @ (p - p0) + corr * (k * dt)
             p_ref[2] = p[2] + (R_ref @ self._com_body)[2]  # γ's trunk origin → the CoM

@@ -109,8 +109,11 @@ class HeuristicStoneController(StoneTrotController):
     def holding(self) -> bool:
         return self._hold_height_m is not None
 
+    _waiting = False  # standing for the first depth image
+
     def reset(self, readings: SensorReadings) -> None:
         self._hold_height_m, self._step_map = None, None
+        self._waiting = False
         self.target_log.clear()
         super().reset(readings)
 
@@ -121,6 +124,20 @@ class HeuristicStoneController(StoneTrotController):
         p_feet_world: FloatArray,
         readings: SensorReadings,
     ) -> FloatArray:
+        if self._awaiting_first_image() and not self._camera_trouble(readings.t_s):
+            # A late camera: stand until its first image is in the map, as the stone
+            # trot does (planned before it, every step would stop at the start).
+            if not self._waiting:
+                self._waiting = True
+                self._stop("", tau_s, p_feet_world)
+                self._hold_since_s = None  # standing, not stopped
+            self._planned_step = -1
+            return self._footholds
+        if self._waiting:  # the image is in: walk on from the next step's QS
+            if self.schedule.phase_at(tau_s).phase_index % 2:
+                return self._footholds
+            self._waiting, self._hold_height_m = False, None
+            self.stop_decision = ""
         if self.holding:
             self._check_stop(tau_s)
             return self._footholds
@@ -174,7 +191,7 @@ class HeuristicStoneController(StoneTrotController):
     ) -> str:
         """At a step's QS: segment the map, and say why the pair about to swing cannot
         go ("" when it can)."""
-        reason = self._estimator_trouble()
+        reason = self._estimator_trouble() or self._camera_trouble(self._t0 + tau_s)
         if reason:
             return reason
         # The stones' level in the state's frame: the feet, all down in this QS.

@@ -196,7 +196,7 @@ class StoneTrotController(TrotController):
             )
             self.plans.append((tau_s, plan))
             if plan.feasible:
-                self.stepped.select(step, plan.l0, plan.l1)
+                self.stepped.select(step, plan.l0, plan.l1, tau_s)
                 feet = plan.footholds_by_leg()[:, 0, :]
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 return
