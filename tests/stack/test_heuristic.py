@@ -150,6 +150,7 @@ def test_with_a_late_camera_it_waits_for_the_first_image_then_walks() -> None:
 
     tc = _small_gaps(3)
     config = with_course(HeuristicStoneConfig(), tc)
+    assert isinstance(config, HeuristicStoneConfig)
     terrain = make_terrain(tc)
     ctrl = HeuristicStoneController(config, terrain=terrain)
     world_config = dataclasses.replace(
