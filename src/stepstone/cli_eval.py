@@ -133,7 +133,7 @@ def register_eval(
             list[str] | None,
             typer.Option("--set", help="KEY=VALUE field of every controller's configuration"),
         ] = None,
-        duration: Annotated[float, typer.Option(help="time limit per trial, simulated s")] = 25.0,
+        duration: Annotated[float, typer.Option(help="time limit per trial, simulated s")] = 40.0,
         dry_run: Annotated[
             bool, typer.Option("--dry-run", help="list the cells, seeds and a time estimate")
         ] = False,

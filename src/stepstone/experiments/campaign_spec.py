@@ -56,7 +56,11 @@ class CampaignSettings:
     gap_max_m: float = 0.18
     n_stones: int = 8
     margin_m: float | None = None
-    duration_s: float = 25.0
+    duration_s: float = 40.0
+    """Time limit per trial, simulated s: the courses run 3–4.5 m to the goal, and the
+    stone trot crosses at ≈ 0.17 m/s (it shortens its steps before gaps): 40 s leaves
+    the longest random course half as much again (25 s, the earlier default, timed out
+    crossings still under way)."""
     overrides: tuple[str, ...] = ()
     faults: tuple[str, ...] = ()
     """``NAME=VALUE`` faults (:mod:`stepstone.sim.faults`) on every trial, seeded by its
