@@ -104,10 +104,11 @@ class TrialWorker:
             }
 
 
-# Wall seconds per simulated second, measured on this project's 2-core machine (README,
-# "Stepping stones, closed loop"): the full stack ≈ 2.6, with both oracles ≈ 0.8; the
-# flat trots ≈ 0.15. Rough: a first guess until a campaign's own trials say better.
-_WALL_PER_SIM = {"none": 2.6, "state": 2.0, "map": 1.2, "both": 0.8}
+# Wall seconds per simulated second on this project's 2-core machine, two workers
+# (runs/check_g3000, 2026-12-24): the full stack ≈ 1.1, with both oracles ≈ 0.3
+# (the state or map oracle alone, not measured: between); the flat trots ≈ 0.15.
+# Rough: a first guess until a campaign's own trials say better.
+_WALL_PER_SIM = {"none": 1.1, "state": 0.8, "map": 0.6, "both": 0.3}
 _WALL_PER_SIM_FLAT = 0.15
 _SETUP_WALL_S = 1.5
 
