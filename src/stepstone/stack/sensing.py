@@ -58,6 +58,13 @@ POSE_HISTORY_LENGTH = 600
 camera's latency and a fault's together are at most 1 s)."""
 
 
+def _last_at(history: deque[Any], t_s: float) -> int:
+    """Index of the last entry of ``history`` (time-ordered, each a tuple starting with
+    its t_s) at or before ``t_s``, or 0 (the oldest kept)."""
+    times = [h[0] for h in history]
+    return max(0, bisect.bisect_right(times, t_s + 1e-9) - 1)
+
+
 class OracleState:
     """The trunk's true state from ``readings.oracle`` (needs ``WorldConfig(oracle=True)``)."""
 
@@ -171,9 +178,7 @@ class EstimatedState:
         if t_s is None:
             _, R, p, cov_r = self._history[-1]
         else:
-            times = [h[0] for h in self._history]
-            i = max(0, bisect.bisect_right(times, t_s + 1e-9) - 1)
-            _, R, p, cov_r = self._history[i]
+            _, R, p, cov_r = self._history[_last_at(self._history, t_s)]
         cov = np.zeros((6, 6))
         if self.map_attitude_covariance:
             level = np.diag([1.0, 1.0, 0.0])  # drop the world-yaw direction of φ
@@ -225,8 +230,7 @@ class CameraFootholds:
         """The encoder angles of the last reading at or before ``t_s`` (or the oldest kept)."""
         if not self._joints:
             return None
-        times = [j[0] for j in self._joints]
-        return self._joints[max(0, bisect.bisect_right(times, t_s + 1e-9) - 1)][1]
+        return self._joints[_last_at(self._joints, t_s)][1]
 
     def update(self, readings: SensorReadings, pose: BasePose | None) -> None:
         self.observe(readings)
