@@ -157,9 +157,21 @@ def test_unseen_footholds_are_reported_unknown_not_gap() -> None:
     unseen = rect_map([(-1.0, 0.05, -0.5, 0.5), (0.4, 3.0, -0.5, 0.5)], ((0.05, 0.4, -0.5, 0.5),))
     plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.15, unseen)
     assert not plan.feasible and plan.blocked == "unknown"
-    assert "not all known to the map" in plan.reason
+    assert "100 % of them are not known to the map" in plan.reason
     short = rect_map([(-1.0, 0.05, -0.5, 0.5)], x_range=(-1.0, 0.2))  # the map ends
     assert FootstepPlanner().plan(FEET0, "FL+RR", 0.15, short).foot_blocked == ("unknown",) * 4
+
+
+def test_a_partly_unmapped_window_reports_the_unmapped_fraction() -> None:
+    # Feet mid-cell at x = 0.005: swing 2 can reach the lattice x = 0.105 … 0.345 (25
+    # points, one per 1 cm cell); cells with centres up to 0.215 are unmapped (12 of them,
+    # 48 %), the rest is the known pit before the stone at 0.4.
+    fmap = rect_map([(-1.0, 0.05, -0.5, 0.5), (0.4, 3.0, -0.5, 0.5)], ((0.05, 0.22, -0.5, 0.5),))
+    feet = FEET0 + np.array([0.005, 0.0])
+    plan = FootstepPlanner().plan(feet, "FL+RR", 0.15, fmap)
+    assert plan.foot_blocked == ("unknown",) * 4
+    assert "x 0.105–0.345 m" in plan.reason
+    assert plan.reason.count("48 % of them are not known to the map") == 4
 
 
 def test_unseen_ground_beyond_the_known_swings_does_not_stop_the_plan() -> None:

@@ -43,15 +43,16 @@ class MaskLookup:
         return out
 
 
-def any_unknown(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> bool:
-    """Whether any (x[a], y[b]) is off the map's grid or on a cell of unknown height."""
+def unknown_fraction(fmap: FootholdMap, x: FloatArray, y: FloatArray) -> float:
+    """The fraction of the points (x[a], y[b]) off the map's grid or on a cell of unknown
+    height (0: all mapped)."""
     g = fmap.geometry
     h, (ox, oy), (nx, ny) = g.resolution_m, g.origin_xy, g.shape
-    ix = np.floor((x - ox) / h).astype(np.int64)
-    iy = np.floor((y - oy) / h).astype(np.int64)
-    if ix.min() < 0 or ix.max() >= nx or iy.min() < 0 or iy.max() >= ny:
-        return True
-    return bool(np.isnan(fmap.height[ix[:, None], iy[None, :]]).any())
+    ix = np.floor((x - ox) / h).astype(np.int64)[:, None]
+    iy = np.floor((y - oy) / h).astype(np.int64)[None, :]
+    on_grid = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    height = fmap.height[np.clip(ix, 0, nx - 1), np.clip(iy, 0, ny - 1)]
+    return float((~on_grid | np.isnan(height)).mean())
 
 
 def feet_by_map(maps: Sequence[FootholdMap]) -> list[tuple[FootholdMap, slice | IntArray]]:

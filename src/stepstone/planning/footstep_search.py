@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stepstone.perception.footholds import FootholdMap
-from stepstone.planning.footstep_maps import MaskLookup, any_unknown, feet_by_map
+from stepstone.planning.footstep_maps import MaskLookup, feet_by_map, unknown_fraction
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -83,7 +83,9 @@ class FeetSearch(NamedTuple):
     swings; ``blocked`` per foot a :data:`BLOCK_CODES` value; ``frontier_x_m`` (F,) the
     farthest x each foot reaches on steppable footholds at its deepest planned swing (its
     lift-off x if none); ``window_x_m`` per foot the x-window it could not land in when
-    blocked by a gap or unknown terrain (else None), m."""
+    blocked by a gap or unknown terrain (else None), m; ``unknown_fraction`` per foot the
+    fraction of that window's points (x lattice × lateral band) the map has no height for
+    (0 when not blocked by unknown terrain)."""
 
     xy_world: FloatArray
     step_m: FloatArray
@@ -93,6 +95,7 @@ class FeetSearch(NamedTuple):
     blocked: tuple[str, ...]
     frontier_x_m: FloatArray
     window_x_m: tuple[tuple[float, float] | None, ...]
+    unknown_fraction: tuple[float, ...]
 
 
 def lateral_offsets(limit_m: float, resolution_m: float) -> FloatArray:
@@ -164,6 +167,7 @@ def search_feet(
     last: dict[int, tuple[FloatArray, int]] = {}  # blocked feet: costs before, their lo
     blocked = [""] * n_feet
     window: list[tuple[float, float] | None] = [None] * n_feet
+    unknown = [0.0] * n_feet
     for j in range(n_swings):
         if j == len(spans):  # even the largest steps fall behind the lag bound
             for f in range(n_feet):
@@ -188,7 +192,9 @@ def search_feet(
             for f in range(n_feet):
                 if depth[f] == n_swings and not alive[f]:
                     last[f], depth[f] = (prev[f], prev_lo), j
-                    blocked[f], window[f] = _diagnose(maps[f], trans[f], x[f], y_cand[f])
+                    blocked[f], window[f], unknown[f] = _diagnose(
+                        maps[f], trans[f], x[f], y_cand[f]
+                    )
             if n_swings not in depth:
                 break
         back.append(_Swing(lo, padded, start, kernels[:, j, :, 0], first_all[:, cuts[j] :]))
@@ -201,18 +207,22 @@ def search_feet(
     )
     step = xy[:, :, 0] - np.concatenate([xy0[:, :1], xy[:, :-1, 0]], axis=1)
     lateral = xy[:, :, 1] - y_line[:, None]
-    return FeetSearch(xy, step, lateral, planned, cost_f, tuple(blocked), frontier, tuple(window))
+    return FeetSearch(
+        xy, step, lateral, planned, cost_f, tuple(blocked), frontier, tuple(window), tuple(unknown)
+    )
 
 
 def _diagnose(
     fmap: FootholdMap, trans: FloatArray, x: FloatArray, y: FloatArray
-) -> tuple[str, tuple[float, float] | None]:
-    """Why a foot found no candidate at a swing: (block code, x-window it could reach)."""
+) -> tuple[str, tuple[float, float] | None, float]:
+    """Why a foot found no candidate at a swing: (block code, x-window it could reach,
+    fraction of that window unmapped)."""
     reach = np.isfinite(trans)
     if not reach.any():
-        return "range", None
+        return "range", None, 0.0
     xw = x[reach]
-    return "unknown" if any_unknown(fmap, xw, y) else "gap", (float(xw.min()), float(xw.max()))
+    frac = unknown_fraction(fmap, xw, y)
+    return "unknown" if frac > 0.0 else "gap", (float(xw.min()), float(xw.max())), frac
 
 
 class _Swing(NamedTuple):

@@ -277,8 +277,10 @@ class FootstepPlanner:
         band = f"|lateral| ≤ {cfg.lateral_limit_m:g} m"
         if r.blocked[leg] == "unknown":
             return (
-                f"{head} the footholds it could reach (x {w0:.3f}–{w1:.3f} m, {band}) are "
-                "not all known to the map (unseen or off the map): stop, do not step blind."
+                f"{head} no steppable foothold among those it could reach (x {w0:.3f}–"
+                f"{w1:.3f} m, {band}), and {100.0 * r.unknown_fraction[leg]:.0f} % of them "
+                "are not known to the map (unseen, occluded or off the map): stop, do not "
+                "step blind."
             )
         return (
             f"{head} no steppable foothold at x {w0:.3f}–{w1:.3f} m ({band}) and the "
