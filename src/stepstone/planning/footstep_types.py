@@ -25,6 +25,9 @@ LEG_NAMES: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 FIRST_SWINGS: tuple[str, ...] = ("FL+RR", "FR+RL")
 """Which pair swings first, as in :meth:`GaitLibrary.query`: SWING_LEGS[0] = (FL, RR) or
 SWING_LEGS[1] = (RL, FR)."""
+LATERAL_DRIFT_ALLOWANCE_M = 0.03
+"""What the planner's lateral band adds to the course's lateral tolerance for the
+estimator's sideways drift against the world, m (``lateral_limit_m``)."""
 DEFAULT_STEP_RANGE_M: tuple[float, float] = (min(SHIPPED_VALUES_M), max(SHIPPED_VALUES_M))
 """The step range of the default library grid, m (a planner for another library takes its
 range with :meth:`FootstepPlannerConfig.from_grid`)."""
@@ -39,9 +42,15 @@ class FootstepPlannerConfig:
         step_range_m: (min, max) step length of one swing, m — the library's grid range
             (:meth:`from_grid`, :meth:`from_library`); min < max, max > 0, |·| ≤ 0.4.
         lateral_limit_m: largest lateral offset of a touchdown from its foot's line, m.
-            Allowed [0, 0.15]. Default: the course-feasibility oracle's lateral tolerance
-            (6 cm): random courses keep a foothold within 5.7 cm of the foot lines in
-            every row, and most of them need more than 4 cm somewhere.
+            Allowed [0, 0.15]. Default 9 cm: the course-feasibility oracle's lateral
+            tolerance (6 cm: random courses keep a foothold within 5.7 cm of the world's
+            foot lines in every row, and most of them need more than 4 cm somewhere) plus
+            3 cm for the estimator's drift — the lines are fixed in the estimator's frame,
+            which slides 2–3 cm sideways off the world's over a random course (measured:
+            random 5041, 2.8 cm at x = 2 m), so a 6 cm band missed footholds the course
+            has. Measured (``stepstone eval -t random -c gvmpc``, full stack): seeds
+            3000–3039 33/40 at 6 cm, 35/40 at 9 cm, 36/40 at 11 cm; of the 22 random
+            stops of Table I at 6 cm (seeds 5000–5099), 12 crossed at 9 cm.
         resolution_m: spacing of the candidate touchdowns along x (the step-length
             resolution), m. Allowed [0.001, 0.05], at most 1000 steps across the range.
             Keep it at most the map's cell (1.25 cm by default), so that no cell along a
@@ -67,7 +76,7 @@ class FootstepPlannerConfig:
     """
 
     step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
-    lateral_limit_m: float = DEFAULT_LATERAL_TOLERANCE_M
+    lateral_limit_m: float = DEFAULT_LATERAL_TOLERANCE_M + LATERAL_DRIFT_ALLOWANCE_M
     resolution_m: float = 0.01
     lateral_resolution_m: float = 0.01
     lookahead_steps_per_foot: int = 3
