@@ -17,8 +17,9 @@ out through its hooks:
   at touchdown, moved to the nearest steppable cell of the map
   (:meth:`~stepstone.perception.footholds.FootholdMap.nearest_steppable`) within
   ``search_radius_m``. The map is segmented once per trot step, at its QS phase (as the
-  other stone trots do). A leg about to swing with no steppable cell that near, or an
-  estimator past ``max_velocity_std_mps``, is the controlled stop (in QS, all feet down);
+  other stone trots do). A leg about to swing with no steppable cell that near, an
+  estimator past ``max_velocity_std_mps``, foot switches silent for ``max_no_contact_s``
+  or a lost camera stream is the controlled stop (in QS, all feet down);
   a swinging leg whose new query finds none keeps its last (steppable) target.
 """
 
@@ -191,7 +192,8 @@ class HeuristicStoneController(StoneTrotController):
     ) -> str:
         """At a step's QS: segment the map, and say why the pair about to swing cannot
         go ("" when it can)."""
-        reason = self._estimator_trouble() or self._camera_trouble(self._t0 + tau_s)
+        t_s = self._t0 + tau_s
+        reason = self._estimator_trouble(t_s) or self._camera_trouble(t_s)
         if reason:
             return reason
         # The stones' level in the state's frame: the feet, all down in this QS.

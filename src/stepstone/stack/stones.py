@@ -53,6 +53,10 @@ from stepstone.terrain.config import NOMINAL_FOOT_Y_M
 
 __all__ = ["StoneTrotConfig", "StoneTrotController", "with_course"]
 
+_ESTIMATOR_SETTLE_S = 0.5
+"""From reset, how long the estimator's prior may keep its velocity σ above the stop's
+threshold, s."""
+
 
 class StoneTrotController(TrotController):
     """Satisfies :class:`stepstone.sim.loop.Controller`; see the module docstring."""
@@ -116,6 +120,7 @@ class StoneTrotController(TrotController):
         if readings.depth is not None:  # the map's pose only when an image arrives
             self.footholds_source.update(readings, self.state_source.pose(readings.depth.t_s))
         self._last_image_t_s = readings.t_s  # the stream's age counts from the start
+        self._last_contact_t_s = self._reset_t_s = readings.t_s
         self._planned_step = -1
         self._hold_since_s = None
         self._pace_tau_s = None
@@ -129,6 +134,8 @@ class StoneTrotController(TrotController):
             return self._base  # reset() and the first step() share one reading
         self._base = self.state_source.update(readings)
         self._base_t = readings.t_s
+        if readings.foot_contact.any():
+            self._last_contact_t_s = readings.t_s
         self.footholds_source.observe(readings)
         if readings.depth is not None:  # the map's pose only when an image arrives,
             pose = self.state_source.pose(readings.depth.t_s)  # taken when it was captured
@@ -158,7 +165,7 @@ class StoneTrotController(TrotController):
         self, step: int, tau_s: float, p_feet_world: FloatArray, readings: SensorReadings
     ) -> None:
         self._planned_step = step
-        reason = self._estimator_trouble() or self._camera_trouble(readings.t_s)
+        reason = self._estimator_trouble(readings.t_s) or self._camera_trouble(readings.t_s)
         if not reason and self._awaiting_first_image():
             # A late camera (latency): stand until its first image is in the map rather
             # than plan on ground it has not shown yet; past max_image_age_s it is lost.
@@ -231,12 +238,22 @@ class StoneTrotController(TrotController):
         self.stepped.hold(height)
         self._footholds = np.column_stack([p_feet_world[:, :2], np.full(4, a1.FOOT_RADIUS_M)])
 
-    def _estimator_trouble(self) -> str:
+    def _estimator_trouble(self, t_s: float) -> str:
         cov = self.state_source.covariance
         if cov is None:
             return ""
+        silent = t_s - self._last_contact_t_s
+        if silent > self.stones.max_no_contact_s:
+            return (
+                f"no foot switch has read contact for {silent:.2f} s (max_no_contact_s="
+                f"{self.stones.max_no_contact_s:g}): the switches have failed and the "
+                "estimator has no leg odometry, stopping"
+            )
         std = float(np.sqrt(np.max(np.diag(cov)[3:6])))  # (R, v, p): the velocity block
-        if std > self.stones.max_velocity_std_mps:
+        # The prior's σ (0.1 m/s) is where the filter starts, not trouble: the stance
+        # feet bring it to ≈ 0.02 m/s in 0.2 s.
+        settled = t_s - self._reset_t_s >= _ESTIMATOR_SETTLE_S
+        if settled and std > self.stones.max_velocity_std_mps:
             return (
                 f"the estimator's velocity σ {std:.3f} m/s exceeds max_velocity_std_mps="
                 f"{self.stones.max_velocity_std_mps:g} m/s: stopping rather than stepping blind"
@@ -244,6 +261,7 @@ class StoneTrotController(TrotController):
         return ""
 
     _last_image_t_s = 0.0
+    _last_contact_t_s = _reset_t_s = 0.0
 
     def _awaiting_first_image(self) -> bool:
         return isinstance(self.footholds_source, CameraFootholds) and (

@@ -78,6 +78,16 @@ class StoneTrotConfig:
     max_velocity_std_mps: the estimator's velocity σ (largest axis) past which it stops,
         m/s: the filter has lost the observable part of its state. (Its position σ is no
         criterion: unobservable, it grows without bound — 0.25 m after ≈ 15 s of trot.)
+        Default 0.08 m/s. Measured on full-stack random trials (seed 6101/6102, after
+        0.5 s, when the prior (0.1 m/s) has settled: the check starts there): σ median
+        0.010, largest 0.025 m/s nominal; largest 0.061 under 5 % of the
+        foot switch samples flipped, 0.040 with the switches 30 ms late, ≤ 0.026 under
+        the matrix's severe IMU, encoder and push faults. With every switch dead it
+        passes 0.08 after ≈ 3 s (it was 0.3, ≈ 6 s: the robot had walked into a gap).
+    max_no_contact_s: with the estimator, how long no foot switch may read contact
+        before the robot stops, s: the trot always has two feet down, so a longer silence
+        is failed switches (or wiring), and without contacts the filter has no leg
+        odometry. Default 0.3 s (a trot step is 0.18 s). Allowed (0, 10].
     """
 
     trot: TrotControllerConfig = field(
@@ -102,7 +112,8 @@ class StoneTrotConfig:
     pace_lead_max_m: float = 0.05
     stop_hold_s: float = 1.0
     max_image_age_s: float = 0.5
-    max_velocity_std_mps: float = 0.3
+    max_velocity_std_mps: float = 0.08
+    max_no_contact_s: float = 0.3
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -117,6 +128,7 @@ class StoneTrotConfig:
         check_range("stop_hold_s", self.stop_hold_s, 0.0, 10.0)
         check_range("pace_lead_max_m", self.pace_lead_max_m, 0.0, 0.5)
         check_range("max_velocity_std_mps", self.max_velocity_std_mps, 1e-3, 10.0)
+        check_range("max_no_contact_s", self.max_no_contact_s, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
