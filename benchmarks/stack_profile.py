@@ -21,24 +21,39 @@ import argparse  # noqa: E402
 import cProfile  # noqa: E402
 import pstats  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 
+from stepstone.control.gvmpc import Gvmpc  # noqa: E402
+from stepstone.planning.footsteps import FootstepPlanner  # noqa: E402
+from stepstone.planning.gait_selection import SteppedGaitReference  # noqa: E402
+from stepstone.sim.depth_camera import DepthCamera  # noqa: E402
 from stepstone.sim.loop import RunConfig, TrialResult, run_trial  # noqa: E402
 from stepstone.sim.world import World  # noqa: E402
 from stepstone.stack.registry import controller_entry  # noqa: E402
+from stepstone.stack.sensing import CameraFootholds, EstimatedState  # noqa: E402
 from stepstone.stack.stones_config import stone_world_config, with_course  # noqa: E402
 from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
 
-#: stage → (file suffix, function name) of its entry point (cumulative time counted).
-STAGES = {
-    "state estimator": ("stack/sensing.py", "update", 131),
-    "camera capture": ("sim/depth_camera.py", "capture", None),
-    "map update": ("stack/sensing.py", "update", 191),
-    "segmentation + foothold map": ("stack/sensing.py", "footholds", 202),
-    "footstep planner": ("planning/footsteps.py", "plan", None),
-    "gait selection": ("planning/gait_selection.py", "trajectory", None),
-    "stance MPC": ("control/gvmpc.py", "solve", None),
-    "physics (mj_step)": ("~", "<built-in method mujoco._functions.mj_step>", None),
+#: stage → its entry point (cumulative time counted): a function (matched by its code
+#: object's file, first line and name, so edits elsewhere in a file do not break it) or
+#: the name of a built-in.
+STAGES: dict[str, Callable[..., object] | str] = {
+    "state estimator": EstimatedState.update,
+    "camera capture": DepthCamera.capture,
+    "map update": CameraFootholds.update,
+    "segmentation + foothold map": CameraFootholds.footholds,
+    "footstep planner": FootstepPlanner.plan,
+    "gait selection": SteppedGaitReference.trajectory,
+    "stance MPC": Gvmpc.solve,
+    "physics (mj_step)": "<built-in method mujoco._functions.mj_step>",
 }
+
+
+def _key(entry: Callable[..., object] | str) -> tuple[str, int, str]:
+    if isinstance(entry, str):
+        return ("~", 0, entry)
+    code = entry.__code__
+    return (code.co_filename, code.co_firstlineno, code.co_name)
 
 
 def trial(controller: str, terrain_kind: str, seed: int, duration_s: float) -> TrialResult:
@@ -79,12 +94,9 @@ def main() -> None:
     print(f"unprofiled: {wall_plain:.1f} s wall, real-time factor {sim_s / wall_plain:.2f}")
     print(f"profiled:   {wall_prof:.1f} s wall ({wall_prof / sim_s:.2f} wall s per simulated s)")
     counted = 0.0
-    for stage, (path, name, line) in STAGES.items():
-        cum = sum(
-            v[3]
-            for (f, ln, fn), v in stats.items()
-            if f.endswith(path) and fn == name and (line is None or ln == line)
-        )
+    for stage, entry in STAGES.items():
+        value = stats.get(_key(entry))
+        cum = float(value[3]) if value is not None else 0.0
         counted += cum
         print(f"  {stage:28s} {cum / sim_s:6.3f} wall s per simulated s")
     print(f"  {'rest (legs, loop, scoring)':28s} {(wall_prof - counted) / sim_s:6.3f}")
