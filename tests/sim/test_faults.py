@@ -144,6 +144,21 @@ def test_contact_flips_hit_the_configured_fraction(flat: Terrain) -> None:
     np.testing.assert_array_equal(_stack(_run(world, n), "foot_contact"), got)
 
 
+def test_dead_switches_read_no_contact_from_their_time_on(flat: Terrain) -> None:
+    # Standing on flat ground (2 ms per step): the true switches read contact throughout.
+    truth = _stack(_run(World(flat, WorldConfig(sensor_noise=QUIET)), 100), "foot_contact")
+    assert truth[20:].all()
+    faults = FaultConfig(contact_dead_after_s=0.1)
+    got = _stack(
+        _run(World(flat, WorldConfig(sensor_noise=QUIET, faults=faults)), 100), "foot_contact"
+    )
+    np.testing.assert_array_equal(got[:50], truth[:50])  # t < 0.1 s: as they were
+    assert not got[50:].any()  # t = 0.1 s on: every switch dead
+    with pytest.raises(ConfigError, match="contact_dead_after_s"):
+        FaultConfig(contact_dead_after_s=-1.0)
+    assert parse_fault("contact_dead=2.5").contact_dead_after_s == 2.5
+
+
 def test_contact_delay_shifts_the_switches(flat: Terrain) -> None:
     # Dropped from 5 cm: every foot lands some steps after reset.
     def drop(faults: FaultConfig | None) -> np.ndarray:

@@ -85,29 +85,6 @@ def test_with_a_late_camera_it_waits_for_the_first_image_then_walks() -> None:
     assert any(f.surface.startswith("stone") for f in result.outcome.footsteps)
 
 
-class _DeadSwitches:
-    """The controller with every foot switch reading False from ``after_s`` on (a failed
-    switch bus); the world is untouched."""
-
-    def __init__(self, inner: StoneTrotController, after_s: float) -> None:
-        self.inner, self.after_s = inner, after_s
-
-    def _readings(self, readings: SensorReadings) -> SensorReadings:
-        if readings.t_s < self.after_s:
-            return readings
-        return replace(readings, foot_contact=np.zeros(4, dtype=bool))
-
-    def reset(self, readings: SensorReadings) -> None:
-        self.inner.reset(self._readings(readings))
-
-    def step(self, t_s: float, readings: SensorReadings) -> np.ndarray:
-        return self.inner.step(t_s, self._readings(readings))
-
-    @property
-    def stop_reason(self) -> str | None:
-        return self.inner.stop_reason
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("max_no_contact_s", "reason", "latest_s"),
@@ -121,14 +98,16 @@ class _DeadSwitches:
 def test_failed_foot_switches_end_in_the_controlled_stop_not_in_a_gap(
     max_no_contact_s: float, reason: str, latest_s: float
 ) -> None:
-    """Every foot switch dead from t = 2 s (the robot is trotting onto the stones): the
-    estimator loses its leg odometry; the robot stops on the stones and stands."""
+    """Every foot switch dead from t = 2 s (a fault; the robot is trotting onto the
+    stones): the estimator loses its leg odometry; the robot stops on the stones and
+    stands."""
     tc = TerrainConfig(kind="aligned", seed=3, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
     config = with_course(StoneTrotConfig(max_no_contact_s=max_no_contact_s), tc)
     terrain = make_terrain(tc)
     ctrl = StoneTrotController(config, terrain=terrain)
-    world = World(terrain, stone_world_config(config))
-    result = run_trial(world, _DeadSwitches(ctrl, 2.0), RunConfig(duration_s=10.0))
+    dead = FaultConfig(contact_dead_after_s=2.0)
+    world = World(terrain, replace(stone_world_config(config), faults=dead))
+    result = run_trial(world, ctrl, RunConfig(duration_s=10.0))
     outcome = result.outcome
     assert outcome.kind is OutcomeKind.STOPPED, outcome
     assert reason in outcome.reason

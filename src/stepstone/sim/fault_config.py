@@ -52,13 +52,14 @@ _RANGES: dict[str, tuple[float, float]] = {
 }
 _BIAS_LIMIT = {"gyro_bias_rps": 1.0, "accel_bias_mps2": 10.0}
 STONE_FRICTION_RANGE = (0.05, 2.0)
+PUSH_TIME_LIMIT_S = 3600.0
 #: Allowed (lower, upper) of every number a fault field holds (each axis of a bias).
 FIELD_RANGES: dict[str, tuple[float, float]] = {
     **_RANGES,
     **{name: (-limit, limit) for name, limit in _BIAS_LIMIT.items()},
     "stone_friction": STONE_FRICTION_RANGE,
+    "contact_dead_after_s": (0.0, PUSH_TIME_LIMIT_S),
 }
-PUSH_TIME_LIMIT_S = 3600.0
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,10 @@ class FaultConfig:
         ``World.step``) reads the opposite. Allowed [0, 1].
     contact_delay_ms: extra delay of the switch readings, ms, added to the sensor
         model's own (rounded to whole physics steps; the sum at most 100 ms).
+    contact_dead_after_s: from this time on (s of simulated time after ``World.reset``)
+        every foot switch reads no contact — a failed switch bus; None: never. Not a
+        fault to cross under but one to stop safely under (the stone trots' controlled
+        stop, ``StoneTrotConfig.max_no_contact_s``). Allowed [0, 3600].
     depth_noise_scale: factor on the depth noise's sigma0 and subpixel disparity error
         (so on its standard deviation at every depth). Allowed [0, 12].
     depth_frame_loss_fraction: probability that a due depth frame is lost (never
@@ -109,6 +114,7 @@ class FaultConfig:
     accel_bias_mps2: float | Vector3 = (0.0, 0.0, 0.0)
     contact_flip_fraction: float = 0.0
     contact_delay_ms: float = 0.0
+    contact_dead_after_s: float | None = None
     depth_noise_scale: float = 1.0
     depth_frame_loss_fraction: float = 0.0
     depth_invalid_fraction: float = 0.0
@@ -140,6 +146,8 @@ class FaultConfig:
             )
         if self.stone_friction is not None:
             check_range("stone_friction", self.stone_friction, *STONE_FRICTION_RANGE)
+        if self.contact_dead_after_s is not None:
+            check_range("contact_dead_after_s", self.contact_dead_after_s, 0.0, PUSH_TIME_LIMIT_S)
         check_int("seed", self.seed, 0, 2**63 - 1)
 
     # --- which faults are on ---------------------------------------------------------

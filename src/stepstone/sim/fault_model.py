@@ -169,15 +169,24 @@ class FaultModel:
         return np.asarray(self._flip_rng.random(_N_FEET) < p)
 
     def apply(
-        self, gyro_body: FloatArray, accel_body: FloatArray, foot_contact: BoolArray
+        self,
+        gyro_body: FloatArray,
+        accel_body: FloatArray,
+        foot_contact: BoolArray,
+        t_s: float = 0.0,
     ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """This sample's gyro (rad/s), accelerometer (m/s^2, body frame) and switch
-        readings with the bias added and the flips applied (draws nothing)."""
+        readings with the bias added, the flips applied and, from
+        ``contact_dead_after_s`` on (``t_s``: the sample's time after reset, s), every
+        switch dead (draws nothing)."""
         if self._biased:
             gyro_body = gyro_body + self.gyro_bias_rps
             accel_body = accel_body + self.accel_bias_mps2
         if self._flips is not None:
             foot_contact = foot_contact ^ self._flips
+        dead = self.faults.contact_dead_after_s
+        if dead is not None and t_s >= dead - 1e-9:
+            foot_contact = np.zeros_like(foot_contact)
         return gyro_body, accel_body, foot_contact
 
     @property

@@ -56,6 +56,7 @@ _TABLE = (  # name, FaultConfig field, unit, description
     ("accel_bias", "accel_bias_mps2", "m/s^2", "constant accelerometer bias on every axis"),
     ("contact_flip", "contact_flip_fraction", "fraction", "foot switch samples flipped"),
     ("contact_delay", "contact_delay_ms", "ms", "foot switches late by n ms"),
+    ("contact_dead", "contact_dead_after_s", "s", "every foot switch dead from this time"),
     ("depth_noise", "depth_noise_scale", "x", "depth noise std times k"),
     ("depth_dropout", "depth_frame_loss_fraction", "fraction", "depth frames lost"),
     ("depth_invalid", "depth_invalid_fraction", "fraction", "extra depth pixels invalid"),

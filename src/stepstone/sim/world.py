@@ -217,7 +217,7 @@ class World:
             gyro, accel, q, dq = noise.apply(gyro, accel, q, dq)
             contact = noise.foot_contact
         if self.fault_model is not None:
-            gyro, accel, contact = self.fault_model.apply(gyro, accel, contact)
+            gyro, accel, contact = self.fault_model.apply(gyro, accel, contact, float(d.time))
         return SensorReadings(
             t_s=float(d.time),
             gyro_body=gyro,
