@@ -52,13 +52,13 @@ _RANGES: dict[str, tuple[float, float]] = {
 }
 _BIAS_LIMIT = {"gyro_bias_rps": 1.0, "accel_bias_mps2": 10.0}
 STONE_FRICTION_RANGE = (0.05, 2.0)
-PUSH_TIME_LIMIT_S = 3600.0
+FAULT_TIME_LIMIT_S = 3600.0  # latest simulated time a fault may start at, s
 #: Allowed (lower, upper) of every number a fault field holds (each axis of a bias).
 FIELD_RANGES: dict[str, tuple[float, float]] = {
     **_RANGES,
     **{name: (-limit, limit) for name, limit in _BIAS_LIMIT.items()},
     "stone_friction": STONE_FRICTION_RANGE,
-    "contact_dead_after_s": (0.0, PUSH_TIME_LIMIT_S),
+    "contact_dead_after_s": (0.0, FAULT_TIME_LIMIT_S),
 }
 
 
@@ -137,17 +137,17 @@ class FaultConfig:
             vec = (value,) * 3 if isinstance(value, float | int) else value
             object.__setattr__(self, name, check_vector(name, vec, 3, -limit, limit))
         lo, hi = check_vector(
-            "push_time_range_s", self.push_time_range_s, 2, 0.0, PUSH_TIME_LIMIT_S
+            "push_time_range_s", self.push_time_range_s, 2, 0.0, FAULT_TIME_LIMIT_S
         )
         if lo > hi:
             raise ConfigError(
                 f"push_time_range_s={self.push_time_range_s!r}: allowed (earliest, latest) "
-                f"with 0 <= earliest <= latest <= {PUSH_TIME_LIMIT_S:g} s"
+                f"with 0 <= earliest <= latest <= {FAULT_TIME_LIMIT_S:g} s"
             )
         if self.stone_friction is not None:
             check_range("stone_friction", self.stone_friction, *STONE_FRICTION_RANGE)
         if self.contact_dead_after_s is not None:
-            check_range("contact_dead_after_s", self.contact_dead_after_s, 0.0, PUSH_TIME_LIMIT_S)
+            check_range("contact_dead_after_s", self.contact_dead_after_s, 0.0, FAULT_TIME_LIMIT_S)
         check_int("seed", self.seed, 0, 2**63 - 1)
 
     # --- which faults are on ---------------------------------------------------------

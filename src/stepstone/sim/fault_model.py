@@ -173,7 +173,7 @@ class FaultModel:
         gyro_body: FloatArray,
         accel_body: FloatArray,
         foot_contact: BoolArray,
-        t_s: float = 0.0,
+        t_s: float,
     ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """This sample's gyro (rad/s), accelerometer (m/s^2, body frame) and switch
         readings with the bias added, the flips applied and, from
