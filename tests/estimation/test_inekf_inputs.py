@@ -190,3 +190,30 @@ def test_filter_methods_reject_raw_arrays() -> None:
         ekf.propagate(np.zeros(7))  # type: ignore[arg-type]
     with pytest.raises(SensorError, match="needs a LegMeasurement"):
         ekf.correct(np.ones(4, dtype=bool))  # type: ignore[arg-type]
+
+
+def test_a_diverged_state_raises_sensor_error_not_a_nan_estimate() -> None:
+    """The estimate is built from the filter's own numbers without re-checking them, so a
+    state that overflowed must still be caught (here: 1.7e308 m/s² twice overflows v)."""
+    ekf = InvariantEKF(InEKFConfig(estimate_bias=False), _initial())
+    huge = ImuSample(np.zeros(3), np.array([1.7e308, 0.0, 0.0]), 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):  # the overflow is the point
+        ekf.propagate(huge)
+        ekf.propagate(huge)
+    with pytest.raises(SensorError, match="no longer finite"):
+        ekf.estimate()
+
+
+def test_estimate_is_a_read_only_snapshot() -> None:
+    """Later steps (which change the filter's arrays in place) leave an estimate as it was."""
+    ekf = InvariantEKF(InEKFConfig(), _initial())
+    est = ekf.estimate()
+    before = (est.R_world_body.copy(), est.p_world.copy(), est.covariance.copy())
+    for arr in (est.R_world_body, est.v_world, est.p_world, est.covariance, est.bias_gyro):
+        assert not arr.flags.writeable
+    ekf.propagate(ImuSample(np.array([0.1, 0.2, 0.3]), np.array([1.0, 0.0, 9.81]), 0.01))
+    ekf.correct(LegMeasurement(np.ones(4, dtype=bool), FEET_BODY))
+    assert not np.array_equal(ekf.estimate().p_world, before[1])
+    np.testing.assert_array_equal(est.R_world_body, before[0])
+    np.testing.assert_array_equal(est.p_world, before[1])
+    np.testing.assert_array_equal(est.covariance, before[2])

@@ -42,6 +42,7 @@ class Layout:
             h[3 * j : 3 * j + 3, 6:9] = -np.eye(3)
             h[3 * j : 3 * j + 3, NAV + 3 * j : NAV + 3 * j + 3] = np.eye(3)
         self.h = h
+        self.feet_diagonal = np.arange(NAV, nn)  # the feet's diagonal entries of P
         self.ht = np.ascontiguousarray(h.T)
         self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
         self.rhs = np.zeros((3 * k, n + 1))  # [H P | z], multiplied by L^-1

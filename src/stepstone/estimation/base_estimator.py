@@ -48,10 +48,12 @@ from stepstone.errors import SimulationError, check_fields, check_range
 from stepstone.estimation.config import InEKFConfig
 from stepstone.estimation.inekf import InvariantEKF
 from stepstone.estimation.types import (
+    MAX_IMU_DT_S,
     BaseEstimate,
     ImuSample,
     LegMeasurement,
-    foot_covariance_from_encoders,
+    encoder_covariance,
+    unchecked,
 )
 from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
@@ -59,6 +61,7 @@ from stepstone.sim.types import BaseState, FloatArray, SensorReadings
 
 _VERTICAL = np.array([0.0, 0.0, 1.0])  # world z: a landing foot sinks along the normal
 _ALL_AXES = np.ones(3)
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -117,12 +120,16 @@ class BaseStateEstimator:
         self._contact_age_s[:] = 0.0
 
     def update(self, readings: SensorReadings) -> BaseEstimate:
-        """Propagate with the IMU over the time since the last reading, then correct."""
+        """Propagate with the IMU over the time since the last reading, then correct.
+
+        The readings were checked when they were made (shapes, NaN, inf), so the filter's
+        inputs built from them here skip their own checks (:func:`unchecked`): at 500 Hz
+        those cost more than the filter."""
         if self._ekf is None:
             raise SimulationError("BaseStateEstimator.reset() must be called before update()")
         dt = readings.t_s - self._t_last
         if dt > 0.0:
-            self._ekf.propagate(ImuSample(readings.gyro_body, readings.accel_body, dt))
+            self._ekf.propagate(_imu_sample(readings, dt))
             self._t_last = readings.t_s
         q, contact = readings.q_joints, readings.foot_contact
         cfg = self.config
@@ -131,24 +138,28 @@ class BaseStateEstimator:
             if settling.any():
                 var = settling * (cfg.settle_slip_noise_density**2 * dt)
                 axes = _VERTICAL if cfg.settle_vertical_only else _ALL_AXES
-                self._ekf.add_foot_noise(var[:, None] * axes)
+                self._ekf.add_foot_noise_unchecked(var[:, None] * axes)
         self._contact_age_s = np.where(
             contact & self._was_contact, self._contact_age_s + max(dt, 0.0), 0.0
         )
         J = self._kin.foot_jacobians_body(q)
-        cov = foot_covariance_from_encoders(J, self.config.encoder_std_rad)
-        cov = cov + (self.config.min_foot_std_m**2) * np.eye(3)
+        cov = encoder_covariance(J, cfg.encoder_std_rad) + self._foot_floor
         p_feet = self._kin.foot_positions_body(q)
         self.foot_positions_body = p_feet
-        if self.config.rolling_feet:
+        if cfg.rolling_feet:
             R = self._ekf.R_world_body
             self._roll_world[~self._was_contact] = 0.0  # touchdown: start a new stance
             v_roll = self._rolling_velocity_world(q, readings.dq_joints, readings.gyro_body, R)
             self._roll_world[contact] += max(dt, 0.0) * v_roll[contact]
             p_feet = p_feet - self._roll_world @ R  # rows: Rᵀ Δ_i
         self._was_contact = contact.copy()
-        self._ekf.correct(LegMeasurement(contact, p_feet, cov))
+        legs = unchecked(LegMeasurement, contact=contact, p_foot_body=p_feet, cov_foot_body=cov)
+        self._ekf.correct(legs)
         return self._ekf.estimate()
+
+    @property
+    def _foot_floor(self) -> FloatArray:
+        return (self.config.min_foot_std_m**2) * _EYE3
 
     @staticmethod
     def _rolling_velocity_world(
@@ -158,15 +169,29 @@ class BaseStateEstimator:
 
         The sphere turns with the calf: ω_foot = ω_trunk + q̇_hip x̂ + (q̇_thigh + q̇_calf) ŷ',
         with ŷ' the pitch axis after the hip abduction; its centre moves by
-        ω_foot × (r ẑ_world).
+        ω_foot × (r ẑ_world) = r (ω_y, −ω_x, 0) in the world.
         """
         qh, dqj = q.reshape(4, 3), dq.reshape(4, 3)
-        c, s = np.cos(qh[:, 0]), np.sin(qh[:, 0])
-        pitch_axis = np.stack([np.zeros(4), c, s], axis=1)  # R_x(q_hip) ŷ in the trunk frame
-        omega_body = gyro_body + dqj[:, :1] * np.array([1.0, 0.0, 0.0])
-        omega_body = omega_body + (dqj[:, 1] + dqj[:, 2])[:, None] * pitch_axis
+        pitch_rate = dqj[:, 1] + dqj[:, 2]
+        omega_body = np.empty((4, 3))  # ω_trunk + q̇_hip x̂ + pitch rate · R_x(q_hip) ŷ
+        omega_body[:, 0] = gyro_body[0] + dqj[:, 0]
+        omega_body[:, 1] = gyro_body[1] + pitch_rate * np.cos(qh[:, 0])
+        omega_body[:, 2] = gyro_body[2] + pitch_rate * np.sin(qh[:, 0])
         omega_world = omega_body @ R_world_body.T
-        return np.cross(omega_world, np.array([0.0, 0.0, a1.FOOT_RADIUS_M]))
+        v = np.zeros((4, 3))
+        v[:, 0] = a1.FOOT_RADIUS_M * omega_world[:, 1]
+        v[:, 1] = -a1.FOOT_RADIUS_M * omega_world[:, 0]
+        return v
+
+
+def _imu_sample(readings: SensorReadings, dt_s: float) -> ImuSample:
+    """The IMU sample held over ``dt_s`` (> 0); checked only where ``dt_s`` is too long
+    (``ImuSample`` then says so)."""
+    if dt_s > MAX_IMU_DT_S:
+        return ImuSample(readings.gyro_body, readings.accel_body, dt_s)
+    return unchecked(
+        ImuSample, gyro_body=readings.gyro_body, accel_body=readings.accel_body, dt_s=dt_s
+    )
 
 
 def level_attitude_from_feet(p_feet_body: FloatArray) -> FloatArray:

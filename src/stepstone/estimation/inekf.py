@@ -46,7 +46,14 @@ from stepstone.errors import ConfigError, SensorError
 from stepstone.estimation._layout import NAV as _NAV
 from stepstone.estimation._layout import Layout as _Layout
 from stepstone.estimation.config import InEKFConfig
-from stepstone.estimation.types import N_LEGS, BaseEstimate, FloatArray, ImuSample, LegMeasurement
+from stepstone.estimation.types import (
+    N_LEGS,
+    BaseEstimate,
+    FloatArray,
+    ImuSample,
+    LegMeasurement,
+    unchecked,
+)
 from stepstone.geometry import so3_batch
 from stepstone.geometry.gamma import exp_and_left_jacobian_rows, integration_matrix
 
@@ -132,13 +139,28 @@ class InvariantEKF:
     _estimate: BaseEstimate | None = None
 
     def _make_estimate(self) -> BaseEstimate:
-        return BaseEstimate(
-            R_world_body=self._X[:, :3],
-            v_world=self._X[:, 3],
-            p_world=self._X[:, 4],
-            covariance=self._P[:_NAV, :_NAV],
-            bias_gyro=self._bg,
-            bias_accel=self._ba,
+        # Built unchecked (the filter's own numbers), so the one check that matters here,
+        # a state gone non-finite, is made once on the copies.
+        x = self._X[:, :5].copy()
+        cov = self._P[:_NAV, :_NAV].copy()
+        if not (np.isfinite(x).all() and np.isfinite(cov).all()):
+            raise SensorError(
+                "the filter's state is no longer finite (NaN or inf in its pose, velocity or "
+                "covariance): its inputs or noise settings made it diverge"
+            )
+        x.setflags(write=False)
+        cov.setflags(write=False)
+        bg, ba = self._bg.copy(), self._ba.copy()
+        bg.setflags(write=False)
+        ba.setflags(write=False)
+        return unchecked(
+            BaseEstimate,
+            R_world_body=x[:, :3],
+            v_world=x[:, 3],
+            p_world=x[:, 4],
+            covariance=cov,
+            bias_gyro=bg,
+            bias_accel=ba,
             t_s=self._t,
         )
 
@@ -186,9 +208,13 @@ class InvariantEKF:
             raise SensorError(
                 f"var_m2 must be {N_LEGS} or ({N_LEGS}, 3) finite variances >= 0, got {var!r}"
             )
+        self.add_foot_noise_unchecked(var)
+
+    def add_foot_noise_unchecked(self, var_m2: FloatArray) -> None:
+        """:meth:`add_foot_noise` for (4, 3) variances the caller made finite and >= 0."""
         if self._feet:
-            diag = np.arange(_NAV, _NAV + 3 * len(self._feet))  # the feet's diagonal
-            self._P[diag, diag] += var[self._feet_idx].ravel()
+            diag = self._layouts[len(self._feet)].feet_diagonal
+            self._P[diag, diag] += var_m2[self._feet_idx].ravel()
 
     def correct(self, legs: LegMeasurement) -> None:
         """Apply one kinematic reading: drop ended contacts, update, then add new contacts."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +33,21 @@ from stepstone.errors import ConfigError, SensorError, StepstoneError
 FloatArray = NDArray[np.float64]
 N_LEGS = 4
 MAX_IMU_DT_S = 1.0
+_T = TypeVar("_T")
+
+
+def unchecked(cls: type[_T], **values: Any) -> _T:
+    """An instance of one of these frozen classes built without its checks.
+
+    Only for values the package computed itself from readings that were checked on the
+    way in (:class:`~stepstone.sim.types.SensorReadings` rejects NaN, inf and bad
+    shapes): the estimator does this at 500 Hz, where the checks cost more than the
+    filter. Arrays are stored as given: pass copies the caller will not change.
+    """
+    obj = object.__new__(cls)
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
+    return obj
 
 
 def _array(
@@ -169,5 +185,13 @@ def foot_covariance_from_encoders(
     std = np.broadcast_to(np.asarray(encoder_std_rad, dtype=np.float64), (3,))
     if not (np.isfinite(std).all() and (std >= 0.0).all()):
         raise ConfigError(f"encoder_std_rad={encoder_std_rad!r}: finite values >= 0 are required")
-    scaled = jac * std  # scales the columns: J diag(std)
+    return encoder_covariance(jac, std)
+
+
+def encoder_covariance(
+    jacobians_body: FloatArray, encoder_std_rad: float | FloatArray
+) -> FloatArray:
+    """:func:`foot_covariance_from_encoders` without its checks (``encoder_std_rad``
+    (3,) or a scalar, both already validated): ``J diag(std)² Jᵀ`` per leg."""
+    scaled = jacobians_body * encoder_std_rad  # scales the columns: J diag(std)
     return np.asarray(scaled @ scaled.transpose(0, 2, 1), dtype=np.float64)

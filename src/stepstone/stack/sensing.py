@@ -157,7 +157,7 @@ class EstimatedState:
         self._t_last = readings.t_s
         if self.height_from_feet and contact.any():
             feet_z = self.estimator.foot_positions_body[contact] @ R[2]
-            legs_z = a1.FOOT_RADIUS_M - float(feet_z.mean())
+            legs_z = a1.FOOT_RADIUS_M - float(feet_z.sum()) / feet_z.size
             gain = min(1.0, dt / self.height_time_constant_s)
             self._z_offset += gain * (legs_z - p[2] - self._z_offset)
         if self.height_from_feet:
