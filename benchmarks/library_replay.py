@@ -8,9 +8,15 @@ the base velocity errors after the next QS0, the largest joint tracking error, a
 pass/fail against :class:`stepstone.trajopt.replay.ReplayTolerance`; then a summary (pass
 count, worst value of each measure, and the failures).
 
-Gaits come from a library file or are solved here with the default :class:`TrotNlp`::
+Gaits come from a library file or are solved here with the default :class:`TrotNlp`.
+``--mirror`` also replays every library gait's mirror image (first swing FR + RL, on the
+real robot, whose trunk is not quite symmetric: :mod:`stepstone.library.mirror`);
+``--queries N`` replays N random off-grid queries instead (uniform inside the grid, both
+mirror senses each: ``GaitLibrary.query_nodes``, the nodes blended as the query blends
+its gait)::
 
-    python benchmarks/library_replay.py --library PATH
+    python benchmarks/library_replay.py --library PATH [--mirror]
+    python benchmarks/library_replay.py --library PATH --queries 200 [--seed 0]
     python benchmarks/library_replay.py --solve 0.1 0.1 0.1 0.1 --solve 0.2 -0.2 -0.2 0.2
     python benchmarks/library_replay.py --solve 0 0 0 0 --noslip 0   # the world as it is
 """
@@ -24,7 +30,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Iterable, Iterator, Sequence  # noqa: E402
 
@@ -52,21 +57,34 @@ UNITS = (
 )
 
 
-def load_library_trajectories(path: str) -> Iterator[Gait]:
-    """(key, phases) of every gait of the library file ``path``.
+def load_library_trajectories(path: str, mirror: bool = False) -> Iterator[Gait]:
+    """(key, phases) of every gait of the library file ``path``; with ``mirror`` each
+    gait's mirror image (first swing FR + RL) follows it, named ``mirror <key>``."""
+    from stepstone.library import GaitLibrary
 
-    Wired to ``GaitLibrary.load(path).trajectories()`` of the library's loader; exits with
-    a message if that API is not there (yet).
-    """
-    try:
-        from stepstone.library import GaitLibrary
-    except ImportError:
-        sys.exit("--library: stepstone.library has no GaitLibrary yet; use --solve for now")
     library = GaitLibrary.load(path)
-    if not hasattr(library, "trajectories"):
-        sys.exit("--library: GaitLibrary has no trajectories() yielding (key, phases) yet")
-    for key, phases in library.trajectories():
-        yield str(key), tuple(phases)
+    for key in library.keys:
+        if not library.converged(key):
+            continue
+        name = library.grid.name(key)
+        yield name, library.nodes(key)
+        if mirror:
+            l0, l1 = library.grid.step_lengths(key)
+            yield f"mirror {name}", library.query_nodes(l0, l1, first_swing="FR+RL")
+
+
+def random_queries(path: str, n: int, seed: int) -> Iterator[Gait]:
+    """``n`` random (l0, l1) inside the library's grid, each in both mirror senses."""
+    from stepstone.library import GaitLibrary
+
+    library = GaitLibrary.load(path)
+    v = library.grid.values
+    rng = np.random.default_rng(seed)
+    for s in rng.uniform(v[0], v[-1], (n, 4)):
+        l0, l1 = s[:2], s[2:]
+        name = f"({s[0]:+.3f},{s[1]:+.3f};{s[2]:+.3f},{s[3]:+.3f})"
+        for first in ("FL+RR", "FR+RL"):
+            yield f"{first} {name}", library.query_nodes(l0, l1, first_swing=first)
 
 
 def solve_gaits(step_lengths: Iterable[Sequence[float]]) -> Iterator[Gait]:
@@ -174,7 +192,14 @@ def main() -> None:
         help="MuJoCo noslip iterations (0: the project's world as it is)",
     )
     parser.add_argument("--torque-scale", type=float, default=defaults.torque_scale)
+    parser.add_argument("--mirror", action="store_true", help="also each gait's mirror image")
+    parser.add_argument(
+        "--queries", type=int, default=0, help="N random off-grid queries (both senses) instead"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random queries")
     args = parser.parse_args()
+    if (args.mirror or args.queries) and not args.library:
+        parser.error("--mirror and --queries need --library")
 
     config = ReplayConfig(
         kp_nm_per_rad=args.kp,
@@ -188,7 +213,12 @@ def main() -> None:
         f"# {platform.machine()}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
         f"stepstone {fingerprint}; {config}"
     )
-    gaits = load_library_trajectories(args.library) if args.library else solve_gaits(args.solve)
+    if args.queries:
+        gaits = random_queries(args.library, args.queries, args.seed)
+    elif args.library:
+        gaits = load_library_trajectories(args.library, args.mirror)
+    else:
+        gaits = solve_gaits(args.solve)
     results, wall = replay_all(gaits, config, tol)
     summary(results, tol, wall)
     if source_fingerprint() != fingerprint:

@@ -96,3 +96,51 @@ def test_shipped_gaits_replay_in_mujoco(shipped: GaitLibrary) -> None:
         print(shipped.grid.name(key), result.failures(ReplayTolerance()) or "pass")
         assert result.passed(), result.failures()
         assert result.displacement_m == pytest.approx(shipped.gait(key).delta_m, abs=1e-6)
+
+
+def test_query_nodes_at_a_grid_point_are_the_stored_nodes(shipped: GaitLibrary) -> None:
+    key = shipped.grid.key_of((0.1, 0.0), (0.2, 0.1))
+    assert key is not None
+    blended, stored_nodes = shipped.query_nodes((0.1, 0.0), (0.2, 0.1)), shipped.nodes(key)
+    for got, stored in zip(blended, stored_nodes, strict=True):
+        assert (got.name, got.contacts) == (stored.name, stored.contacts)
+        for field in ("t_s", "q", "dq", "tau"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(stored, field))
+
+
+@pytest.mark.parametrize("first_swing", ["FL+RR", "FR+RL"])
+def test_query_nodes_agree_with_the_queried_gait(shipped: GaitLibrary, first_swing: str) -> None:
+    """Off the grid, the blended nodes and the blended gait are one gait: the nodes' times
+    end where its phases end, their base pose at each phase boundary is its reference
+    there (the Bézier fit pins the boundary nodes; the float32 nodes round at ~1e-7), and
+    a DS phase stands on the pair the gait's ``ds_stance`` names (mirrored for FR + RL)."""
+    l0, l1 = (0.137, 0.052), (0.231, -0.064)
+    gait = shipped.query(l0, l1, first_swing=first_swing).gait
+    nodes = shipped.query_nodes(l0, l1, first_swing=first_swing)
+    ends = np.cumsum(gait.durations_s)
+    for i, ph in enumerate(nodes):
+        assert ph.t_s[-1] == pytest.approx(ends[i], abs=1e-6)
+        for s, node in ((0.0, 0), (1.0, -1)):
+            ref = gait.evaluate_in_phase(i, s)
+            np.testing.assert_allclose(ph.q[node, :3], ref.p_world, atol=2e-6)
+            np.testing.assert_allclose(ph.q[node, 3:6], ref.theta, atol=2e-6)
+        if ph.kind == "DS":
+            assert ph.contacts == gait.ds_stance[i // 2]
+    sign = 1.0 if first_swing == "FL+RR" else -1.0  # the mirror negates y, roll and yaw
+    plain = shipped.query_nodes(l0 if sign > 0 else l0[::-1], l1 if sign > 0 else l1[::-1])
+    np.testing.assert_allclose(nodes[3].q[:, 1], sign * plain[3].q[:, 1])
+
+
+@pytest.mark.parametrize("first_swing", ["FL+RR", "FR+RL"])
+def test_an_interpolated_gait_replays_in_mujoco(shipped: GaitLibrary, first_swing: str) -> None:
+    """Issue 10: a query between grid points, in both mirror senses, replayed on the real
+    (not quite symmetric) A1 with its blended torques, within :class:`ReplayTolerance`
+    (200 random queries: ``benchmarks/library_replay.py --queries 200``)."""
+    from stepstone.trajopt import ReplayTolerance, replay_gait
+
+    l0, l1 = (0.137, 0.052), (0.231, 0.164)
+    result = replay_gait(shipped.query_nodes(l0, l1, first_swing=first_swing))
+    print(first_swing, result.failures(ReplayTolerance()) or "pass")
+    assert result.passed(), result.failures()
+    gait = shipped.query(l0, l1, first_swing=first_swing).gait
+    assert result.displacement_m == pytest.approx(gait.delta_m, abs=1e-6)

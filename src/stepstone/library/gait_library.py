@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from stepstone.errors import ConfigError, StepstoneError
 from stepstone.library.gait import GaitParameters, mirror_gait
 from stepstone.library.grid import Key, LibraryGrid
+from stepstone.library.mirror import MIRROR_LEG, mirror_generalized, mirror_torques
 from stepstone.library.phases import PHASES
 from stepstone.library.step_lengths import as_step
 from stepstone.library.store import read_library
@@ -192,10 +193,56 @@ class GaitLibrary:
             return GaitQuery(
                 mirror_gait(q.gait), q.clamped, a0, a1, q.l0_used[::-1], q.l1_used[::-1]
             )
+        corners, used = self._corners(a0, a1)
+        gait = self._blend(corners)
+        clamped = bool(np.any(used != np.concatenate([a0, a1])))
+        return GaitQuery(gait, clamped, a0, a1, used[:2].copy(), used[2:].copy())
+
+    def query_nodes(
+        self, l0: ArrayLike, l1: ArrayLike, first_swing: str = "FL+RR"
+    ) -> tuple[PhaseNodes, ...]:
+        """The node trajectory of γ(l0, l1), per phase: the same multilinear blend of the
+        16 corner gaits (same weights as :meth:`query`) applied to their stored node times,
+        q, q̇ and torques — what :func:`stepstone.trajopt.replay.replay_gait` plays, so
+        an interpolated gait can be replayed like a stored one. At a grid point: the
+        stored nodes. ``first_swing="FR+RL"``: the mirror image of the swapped query
+        (:mod:`stepstone.library.mirror`: legs swapped, y, roll, yaw and hip abductions
+        negated), played on the real, not quite symmetric robot."""
+        if first_swing not in FIRST_SWING:
+            raise ConfigError(f"first_swing={first_swing!r}: choose one of {FIRST_SWING}")
+        a0, a1 = as_step(l0, "l0"), as_step(l1, "l1")
+        if first_swing == "FR+RL":
+            return tuple(_mirror_nodes(ph) for ph in self.query_nodes(a0[::-1], a1[::-1]))
+        corners, _ = self._corners(a0, a1)
+        idx = np.array([i for _, i in corners])
+        w = np.array([c for c, _ in corners])
+        w = w / w.sum()
+
+        def mix(name: str, a: int, b: int) -> FloatArray:
+            return np.tensordot(w, self._a[name][idx, a:b].astype(np.float64), axes=1)
+
+        ends = np.cumsum(self._a["nodes_per_phase"])
+        return tuple(
+            PhaseNodes(
+                ph.name,
+                ph.kind,
+                ph.contacts,
+                mix("node_t_s", a, b),
+                mix("node_q", a, b),
+                mix("node_dq", a, b),
+                mix("node_tau", a, b),
+            )
+            for ph, a, b in zip(PHASES, ends - self._a["nodes_per_phase"], ends, strict=True)
+        )
+
+    def _corners(
+        self, a0: FloatArray, a1: FloatArray
+    ) -> tuple[list[tuple[float, int]], FloatArray]:
+        """The (weight, gait index) of every grid corner with a positive weight in the
+        multilinear blend at (a0, a1), and the step lengths used (clamped to the grid)."""
         want = np.concatenate([a0, a1])
         v = self.grid.values
         used = np.clip(want, v[0], v[-1])
-        clamped = bool(np.any(used != want))
         lo = np.clip(np.searchsorted(v, used, side="right") - 1, 0, max(len(v) - 2, 0))
         hi = np.minimum(lo + 1, len(v) - 1)
         span = v[hi] - v[lo]
@@ -213,8 +260,7 @@ class GaitLibrary:
                     f"{self.grid.name(key)}, which did not converge ({self.status(key)})"
                 )
             corners.append((weight, self._index[key]))
-        gait = self._blend(corners)
-        return GaitQuery(gait, clamped, a0, a1, used[:2].copy(), used[2:].copy())
+        return corners, used
 
     def _blend(self, corners: list[tuple[float, int]]) -> GaitParameters:
         if len(corners) == 1:
@@ -231,3 +277,16 @@ class GaitLibrary:
             ds_stance=self._stance,
             objective=float(w @ self._a["objective"][idx]),
         )
+
+
+def _mirror_nodes(ph: PhaseNodes) -> PhaseNodes:
+    """The mirror image of one phase's nodes (:mod:`stepstone.library.mirror`)."""
+    return PhaseNodes(
+        ph.name,
+        ph.kind,
+        tuple(sorted(MIRROR_LEG[leg] for leg in ph.contacts)),
+        ph.t_s.copy(),
+        mirror_generalized(ph.q.T).T,
+        mirror_generalized(ph.dq.T).T,
+        mirror_torques(ph.tau.T).T,
+    )
