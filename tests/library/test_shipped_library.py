@@ -144,3 +144,51 @@ def test_an_interpolated_gait_replays_in_mujoco(shipped: GaitLibrary, first_swin
     assert result.passed(), result.failures()
     gait = shipped.query(l0, l1, first_swing=first_swing).gait
     assert result.displacement_m == pytest.approx(gait.delta_m, abs=1e-6)
+
+
+def test_queries_keep_their_step_lengths_and_delta(shipped: GaitLibrary) -> None:
+    """Issue 10: between grid points the plain blend's Δ is off (Δ = min + max is not
+    multilinear), the corrected query's is exact: its steps are the query's completed
+    steps, every foot travels its step lengths, the base ends the cycle Δ ahead, and
+    position and velocity stay continuous across phases and cycles."""
+    from stepstone.library import complete_steps, cycle_displacement
+    from stepstone.library.step_lengths import SWING_LEGS
+
+    rng = np.random.default_rng(3)
+    worst_plain = 0.0
+    for s in rng.uniform(-0.2, 0.3, (40, 4)):
+        l0, l1 = s[:2], s[2:]
+        steps = complete_steps(l0, l1)
+        delta = cycle_displacement(steps)
+        plain = shipped.query(l0, l1, keep_steps=False).gait
+        worst_plain = max(worst_plain, abs(plain.delta_m - delta))
+        for first in ("FL+RR", "FR+RL"):
+            g = shipped.query(l0, l1, first_swing=first).gait
+            np.testing.assert_allclose(g.steps, steps, atol=1e-12)
+            assert g.delta_m == pytest.approx(delta, abs=1e-12)
+            feet = g.footholds_m[:, :, 0]
+            # (left, right) swing legs of steps 0, 1: FL + RR first, or its mirror RL + FR
+            legs = SWING_LEGS if first == "FL+RR" else (SWING_LEGS[1], SWING_LEGS[0])
+            for j in range(4):
+                moved = feet[j + 1] - feet[j]
+                expect = np.zeros(4)
+                for side, leg in enumerate(legs[j % 2]):
+                    expect[leg] = g.steps[j, side]
+                np.testing.assert_allclose(moved, expect, atol=1e-12)
+            start, end = g.evaluate_in_phase(0, 0.0), g.evaluate_in_phase(7, 1.0)
+            assert end.p_world[0] - start.p_world[0] == pytest.approx(delta, abs=1e-12)
+            np.testing.assert_allclose(end.v_world, start.v_world, atol=1e-9)
+            for i in range(7):  # continuous in p and v across phase boundaries
+                np.testing.assert_allclose(g.coeffs[i, -1, :6], g.coeffs[i + 1, 0, :6], atol=1e-12)
+    print(f"plain blend: worst Δ error {1e3 * worst_plain:.1f} mm")
+    assert worst_plain > 0.01  # the correction has something to correct
+
+
+def test_the_step_correction_leaves_grid_points_alone(shipped: GaitLibrary) -> None:
+    key = shipped.grid.key_of((0.1, 0.3), (0.0, 0.2))
+    assert key is not None
+    stored = shipped.gait(key)
+    for keep in (True, False):
+        g = shipped.query((0.1, 0.3), (0.0, 0.2), keep_steps=keep).gait
+        np.testing.assert_array_equal(g.coeffs, stored.coeffs)
+        np.testing.assert_array_equal(g.footholds_m, stored.footholds_m)

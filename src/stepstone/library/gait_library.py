@@ -5,9 +5,12 @@ path; :mod:`stepstone.library.store` verifies it).  ``query(l0, l1)`` returns γ
 by multilinear interpolation over the 4-D grid L⁴ — in each of l0 and l1 the paper's
 bilinear interpolation — of every stored quantity: the Bézier coefficients of the
 reference (so by the convex-hull property the result stays inside the hull of its 16
-corner gaits' control points), the phase durations, the footholds and the objective.  At
-a grid point it returns the stored gait exactly.  Step lengths outside [min L, max L] are
-clamped to the grid, and the result says so (``clamped``): the library never extrapolates.
+corner gaits' control points), the phase durations, the footholds and the objective;
+then, by default, the blend is corrected to keep the queried step lengths and their Δ
+(:mod:`.step_correction`: Δ = min + max of the steps is not multilinear, and the plain
+blend's is up to 3.6 cm off).  At a grid point it returns the stored gait exactly.  Step
+lengths outside [min L, max L] are clamped to the grid, and the result says so
+(``clamped``): the library never extrapolates.
 
 Library gaits take their first step with FL + RR (FR + RL stand in DS0).  For a first
 step with FR + RL ask for ``first_swing="FR+RL"``: the mirror image (:func:`mirror_gait`)
@@ -33,6 +36,7 @@ from stepstone.library.gait import GaitParameters, mirror_gait
 from stepstone.library.grid import Key, LibraryGrid
 from stepstone.library.mirror import MIRROR_LEG, mirror_generalized, mirror_torques
 from stepstone.library.phases import PHASES
+from stepstone.library.step_correction import keep_step_lengths
 from stepstone.library.step_lengths import as_step
 from stepstone.library.store import read_library
 
@@ -182,19 +186,28 @@ class GaitLibrary:
                 yield self.grid.name(key), self.nodes(key)
 
     # ------------------------------------------------------------------- query
-    def query(self, l0: ArrayLike, l1: ArrayLike, first_swing: str = "FL+RR") -> GaitQuery:
+    def query(
+        self, l0: ArrayLike, l1: ArrayLike, first_swing: str = "FL+RR", keep_steps: bool = True
+    ) -> GaitQuery:
         """γ(l0, l1) by multilinear interpolation (module docstring); l0, l1 are
-        (left, right) step lengths in m (:mod:`stepstone.library.step_lengths`)."""
+        (left, right) step lengths in m (:mod:`stepstone.library.step_lengths`).
+
+        ``keep_steps``: between grid points, correct the blend so that it keeps the step
+        lengths used, its Δ and a base that travels Δ
+        (:func:`~stepstone.library.step_correction.keep_step_lengths`); False gives the
+        plain blend (up to 3.6 cm off in Δ)."""
         if first_swing not in FIRST_SWING:
             raise ConfigError(f"first_swing={first_swing!r}: choose one of {FIRST_SWING}")
         a0, a1 = as_step(l0, "l0"), as_step(l1, "l1")
         if first_swing == "FR+RL":
-            q = self.query(a0[::-1], a1[::-1])
+            q = self.query(a0[::-1], a1[::-1], keep_steps=keep_steps)
             return GaitQuery(
                 mirror_gait(q.gait), q.clamped, a0, a1, q.l0_used[::-1], q.l1_used[::-1]
             )
         corners, used = self._corners(a0, a1)
         gait = self._blend(corners)
+        if keep_steps and len(corners) > 1:
+            gait = keep_step_lengths(gait, used[:2], used[2:])
         clamped = bool(np.any(used != np.concatenate([a0, a1])))
         return GaitQuery(gait, clamped, a0, a1, used[:2].copy(), used[2:].copy())
 

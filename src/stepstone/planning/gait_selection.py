@@ -115,6 +115,9 @@ class SteppedGaitReference:
         self.max_path_speed_mps = 0.1
         self._blend_dv = np.zeros(3)  # the last switch's velocity step (gait frame), m/s
         self._blend_from_s = 0.0
+        # The library's step-length correction (GaitLibrary.query's keep_steps); off by
+        # default here until the closed-loop campaigns are re-measured with it.
+        self.keep_step_lengths = False
 
     @property
     def step_period_s(self) -> float:
@@ -143,7 +146,9 @@ class SteppedGaitReference:
         old = None
         if tau_s is not None and self.gait is not None and self._hold_z is None:
             old = self._gamma(tau_s)[1] + self._blend(tau_s)[1]
-        self.gait = self.library.query(l0, l1, first_swing=first).gait
+        self.gait = self.library.query(
+            l0, l1, first_swing=first, keep_steps=self.keep_step_lengths
+        ).gait
         self._start_step = step
         self._hold_z = None
         self._blend_dv = np.zeros(3)

@@ -58,12 +58,13 @@ def equal_step_gait(library: GaitLibrary, vx_mps: float) -> tuple[GaitParameters
     Its speed is Δ/T of the *interpolated* gait: between grid points the multilinear
     interpolation mixes corner gaits of different Δ = min + max of their steps, so Δ is
     not 2 s there (e.g. 0.152 m instead of 0.17 m at s = 0.085); s is found by bisection
-    on that speed, which grows with s.
+    on that speed, which grows with s. The plain blend (``keep_steps=False``) is what the
+    library trots were measured on; its step-length correction would make Δ = 2 s.
     """
     lo, hi = float(library.grid.values[0]), float(library.grid.values[-1])
 
     def speed(step: float) -> float:
-        g = library.query((step, step), (step, step)).gait
+        g = library.query((step, step), (step, step), keep_steps=False).gait
         return g.delta_m / g.period_s
 
     bottom, top = speed(lo), speed(hi)
@@ -77,7 +78,7 @@ def equal_step_gait(library: GaitLibrary, vx_mps: float) -> tuple[GaitParameters
         mid = 0.5 * (a + b)
         a, b = (mid, b) if speed(mid) < vx_mps else (a, mid)
     s = 0.5 * (a + b)
-    return library.query((s, s), (s, s)).gait, s
+    return library.query((s, s), (s, s), keep_steps=False).gait, s
 
 
 class LibraryReference:

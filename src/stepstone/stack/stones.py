@@ -107,6 +107,7 @@ class StoneTrotController(TrotController):
             )
         self.planner = FootstepPlanner(cfg.planner)
         self.stepped = SteppedGaitReference(library, self.schedule, self.reference.config)
+        self.stepped.keep_step_lengths = cfg.keep_step_lengths
         self._offsets_x = touchdown_offsets_x(self.reference.gait)
 
     @property

@@ -84,6 +84,10 @@ class StoneTrotConfig:
         foot switch samples flipped, 0.040 with the switches 30 ms late, ≤ 0.026 under
         the matrix's severe IMU, encoder and push faults. With every switch dead it
         passes 0.08 after ≈ 3 s (it was 0.3, ≈ 6 s: the robot had walked into a gap).
+    keep_step_lengths: gait selection queries the library with its step-length
+        correction (``GaitLibrary.query(keep_steps=True)``: the queried steps, their Δ
+        and a base that travels Δ, instead of the plain blend, up to 3.6 cm off in Δ).
+        Off by default: the campaigns in the README ran on the plain blend.
     max_no_contact_s: with the estimator, how long no foot switch may read contact
         before the robot stops, s: the trot always has two feet down, so a longer silence
         is failed switches (or wiring), and without contacts the filter has no leg
@@ -114,6 +118,7 @@ class StoneTrotConfig:
     max_image_age_s: float = 0.5
     max_velocity_std_mps: float = 0.08
     max_no_contact_s: float = 0.3
+    keep_step_lengths: bool = False
 
     def __post_init__(self) -> None:
         check_fields(self)
