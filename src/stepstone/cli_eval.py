@@ -4,6 +4,7 @@
         --controller heuristic jacobian-library gvmpc --trials 100 --seed S --out DIR
     stepstone eval --resume --out DIR        # continue DIR with its own settings
     stepstone eval --report DIR              # rebuild the tables from DIR's trial files
+    stepstone eval --compare A B             # two campaigns' common cells, paired by seed
     stepstone eval --fault push=5 ...        # every trial under a fault (seeded per course)
     stepstone eval --fault-matrix -c gvmpc --trials 50 --out DIR   # one campaign per fault
 
@@ -140,6 +141,14 @@ def register_eval(
         report: Annotated[
             str | None, typer.Option("--report", help="rebuild DIR's report from its trial files")
         ] = None,
+        compare: Annotated[
+            tuple[str, str] | None,
+            typer.Option(
+                "--compare",
+                help="A B: two campaign folders' common cells side by side, paired by "
+                "course seed (McNemar)",
+            ),
+        ] = None,
         fault: Annotated[
             list[str] | None,
             typer.Option(
@@ -174,6 +183,12 @@ def register_eval(
         )  # fmt: skip
 
         try:
+            if compare is not None:
+                from stepstone.experiments.campaign_compare import compare_campaigns
+
+                for line in compare_campaigns(*compare):
+                    typer.echo(line)
+                return
             if report is not None:
                 files = write_report(report)
                 _echo_table(report)
