@@ -119,3 +119,21 @@ def test_a_gait_switch_is_continuous_in_velocity(library: GaitLibrary) -> None:
     np.testing.assert_allclose(
         plain.trajectory(here, t_switch)[0].v_world, new.evaluate_in_phase(0, 0.0).v_world
     )
+
+
+def test_selection_uses_the_step_correction_only_when_asked(library: GaitLibrary) -> None:
+    """``keep_step_lengths`` (``StoneTrotConfig.keep_step_lengths``) selects the library's
+    corrected query, whose Δ is the steps' own; off (the default), the plain blend."""
+    from stepstone.library import complete_steps, cycle_displacement
+    from stepstone.stack.stones_config import StoneTrotConfig
+
+    l0, l1 = np.array([0.26, 0.30]), np.array([0.268, 0.271])
+    delta = cycle_displacement(complete_steps(l0, l1))
+    ref = _reference(library)
+    assert ref.keep_step_lengths is StoneTrotConfig().keep_step_lengths is False
+    plain = ref.select(0, l0, l1)
+    assert abs(plain.delta_m - delta) > 0.02  # this query's blend is 3 cm short
+    ref.keep_step_lengths = True
+    kept = ref.select(0, l0, l1)
+    assert kept.delta_m == pytest.approx(delta, abs=1e-12)
+    np.testing.assert_array_equal(kept.coeffs, library.query(l0, l1).gait.coeffs)
