@@ -220,7 +220,9 @@ class GaitLibrary:
         an interpolated gait can be replayed like a stored one. At a grid point: the
         stored nodes. ``first_swing="FR+RL"``: the mirror image of the swapped query
         (:mod:`stepstone.library.mirror`: legs swapped, y, roll, yaw and hip abductions
-        negated), played on the real, not quite symmetric robot."""
+        negated), played on the real, not quite symmetric robot. The nodes are the plain
+        blend: the step correction of :meth:`query` moves the base reference only, and
+        has no joint trajectory to go with it."""
         if first_swing not in FIRST_SWING:
             raise ConfigError(f"first_swing={first_swing!r}: choose one of {FIRST_SWING}")
         a0, a1 = as_step(l0, "l0"), as_step(l1, "l1")
