@@ -23,7 +23,7 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
-from stepstone.sim.types import SensorReadings  # noqa: E402
+from stepstone.sim.types import BaseState, SensorReadings  # noqa: E402
 from stepstone.sim.world import World  # noqa: E402
 from stepstone.stack import sensing  # noqa: E402
 from stepstone.stack.registry import controller_entry  # noqa: E402
@@ -36,7 +36,7 @@ def recorded_readings(seconds: float, seed: int) -> list[SensorReadings]:
     seen: list[SensorReadings] = []
     original = sensing.EstimatedState.update
 
-    def recording(self: sensing.EstimatedState, readings: SensorReadings) -> object:
+    def recording(self: sensing.EstimatedState, readings: SensorReadings) -> BaseState:
         seen.append(dataclasses.replace(readings, depth=None, oracle=None))
         return original(self, readings)
 
