@@ -116,7 +116,7 @@ class SteppedGaitReference:
         self._blend_dv = np.zeros(3)  # the last switch's velocity step (gait frame), m/s
         self._blend_from_s = 0.0
         # The library's step-length correction (GaitLibrary.query's keep_steps); off by
-        # default here until the closed-loop campaigns are re-measured with it.
+        # default here: the stone trot crossed fewer courses with it (StoneTrotConfig).
         self.keep_step_lengths = False
 
     @property

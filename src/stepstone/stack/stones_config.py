@@ -87,7 +87,9 @@ class StoneTrotConfig:
     keep_step_lengths: gait selection queries the library with its step-length
         correction (``GaitLibrary.query(keep_steps=True)``: the queried steps, their Δ
         and a base that travels Δ, instead of the plain blend, up to 3.6 cm off in Δ).
-        Off by default: the campaigns in the README ran on the plain blend.
+        Off by default: the stack was developed on the plain blend, and with the
+        correction ``gvmpc`` crossed 78 of 100 random courses (seeds 7000–7099) against
+        90 without it (McNemar p = 0.012; mostly hind feet in gaps).
     max_no_contact_s: with the estimator, how long no foot switch may read contact
         before the robot stops, s: the trot always has two feet down, so a longer silence
         is failed switches (or wiring), and without contacts the filter has no leg
