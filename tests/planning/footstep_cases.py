@@ -67,7 +67,8 @@ def brute_force(
 ) -> float:
     """Least cost over every sequence of candidate swings (steps n + d·h within the
     range, offsets k·δ within the limit) that lands on steppable cells and never falls
-    more than max_lag_m behind the nominal progression; inf if there is none."""
+    more than max_lag_m behind the nominal progression (nor, with a lead bound, more than
+    max_lead_m ahead of it); inf if there is none."""
     h, (lo, hi) = cfg.resolution_m, cfg.step_range_m
     n_o = math.floor(cfg.lateral_limit_m / cfg.lateral_resolution_m + 1e-9)
     offsets = np.arange(-n_o, n_o + 1) * cfg.lateral_resolution_m
@@ -83,6 +84,8 @@ def brute_force(
     pts = np.stack([x, y_line + combos[:, :, 1]], axis=-1)
     ok = fmap.is_steppable(pts).all(axis=1)
     ok &= (x >= xy0[0] + np.cumsum(nominal) - cfg.max_lag_m - 1e-9).all(axis=1)
+    if cfg.max_lead_m is not None:
+        ok &= (x <= xy0[0] + np.cumsum(nominal) + cfg.max_lead_m + 1e-9).all(axis=1)
     cost = cfg.step_weight * ((combos[:, :, 0] - nominal) ** 2).sum(axis=1)
     cost += cfg.lateral_weight * (combos[:, :, 1] ** 2).sum(axis=1)
     return float(cost[ok].min()) if ok.any() else math.inf

@@ -75,9 +75,12 @@ def test_the_first_foothold_is_the_steppable_one_nearest_the_nominal(
 
 
 # ------------------------------------------------------------------ brute force
-@pytest.mark.parametrize("lookahead", [2, 3])
-def test_the_plan_is_the_brute_force_optimum_on_random_maps(lookahead: int) -> None:
+@pytest.mark.parametrize(("lookahead", "max_lead_m"), [(2, None), (3, None), (2, 0.04)])
+def test_the_plan_is_the_brute_force_optimum_on_random_maps(
+    lookahead: int, max_lead_m: float | None
+) -> None:
     cfg = FootstepPlannerConfig(
+        max_lead_m=max_lead_m,
         step_range_m=(-0.06, 0.2),
         resolution_m=0.02,
         lateral_limit_m=0.02,
@@ -134,6 +137,33 @@ def test_look_ahead_prepares_for_a_gap_the_greedy_step_could_not_cross() -> None
     assert np.all((first >= 0.17 - 1e-9) & (first <= 0.20))
     assert np.all(second >= 0.37)
     assert_planned_steppable(plan, fmap, fmap)
+
+
+def test_the_lead_bound_keeps_a_foot_from_running_ahead_of_its_progression() -> None:
+    """x ≤ 0.02 | gap | x ≥ 0.28, nominal steps 0.125 (progression 0.125, 0.25, 0.375).
+    The cheapest plan crosses at once and then takes nominal steps: every touchdown 0.16 m
+    ahead of the progression (a hind foot under the belly, out of its reach). With
+    ``max_lead_m`` 0.1 it waits on the near stone and crosses one swing later."""
+    fmap = strips((-1.0, 0.02), (0.28, 3.0))
+    progression = 0.125 * np.arange(1, 4)
+    plans = {
+        lead: FootstepPlanner(FootstepPlannerConfig(max_lead_m=lead)).plan(
+            FEET0, "FL+RR", 0.125, fmap
+        )
+        for lead in (None, 0.1)
+    }
+    for plan in plans.values():
+        assert plan.feasible
+        assert_planned_steppable(plan, fmap, fmap)
+    eager = plans[None].footholds_by_leg()[:, :, 0]
+    assert np.all(eager[:, 0] >= 0.28)
+    np.testing.assert_allclose(eager - progression, 0.16, atol=0.011)
+    patient = plans[0.1].footholds_by_leg()[:, :, 0]
+    assert np.all(patient[:, 0] <= 0.02) and np.all(patient[:, 1] >= 0.28)
+    assert np.all(patient - progression <= 0.1 + 1e-9)
+    # No room at all: a lead bound of 0 over a gap the progression ends in is a stop.
+    stuck = FootstepPlanner(FootstepPlannerConfig(max_lead_m=0.0, max_lag_m=0.05))
+    assert not stuck.plan(FEET0, "FL+RR", 0.125, fmap).feasible
 
 
 # ---------------------------------------------------------------- infeasibility

@@ -9,6 +9,7 @@ import pytest
 
 from stepstone.errors import ConfigError
 from stepstone.perception.self_filter import SelfFilterConfig
+from stepstone.planning.footstep_types import FootstepPlannerConfig
 from stepstone.sim.fault_config import FaultConfig
 from stepstone.sim.loop import RunConfig, run_trial
 from stepstone.sim.sensor_noise_config import SensorNoiseConfig
@@ -56,6 +57,35 @@ def test_with_both_oracles_it_crosses_an_aligned_course_on_the_stones() -> None:
             if later and later[0].t_s < t_s + 0.3:
                 miss = np.hypot(*(np.array(later[0].p_world[:2]) - targets[side]))
                 assert miss < 0.03, (t_s, leg, miss)
+
+
+def test_foot_lines_follow_the_trunk_by_foot_line_follow() -> None:
+    """Each plan's foot lines (target y minus its lateral offset) are the course's lines
+    moved by foot_line_follow × the trunk's y at the planning step (the state it read)."""
+    from stepstone.terrain import NOMINAL_FOOT_Y_M
+
+    tc = TerrainConfig(kind="random", seed=5, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    for follow in (0.0, 0.5):
+        cfg = StoneTrotConfig(state_source="oracle", map_source="oracle", foot_line_follow=follow)
+        terrain = make_terrain(tc)
+        ctrl = StoneTrotController(with_course(cfg, tc), terrain=terrain)
+        world = World(terrain, stone_world_config(cfg))
+        result = run_trial(world, ctrl, RunConfig(duration_s=2.0, record=True))
+        assert result.log is not None
+        log = result.log.arrays()
+        sign = np.array([-1.0, 1.0, -1.0, 1.0])  # FR, FL, RR, RL
+        assert len(ctrl.plans) >= 8
+        for tau_s, plan in ctrl.plans[1:]:  # (the first plans at reset: no log row)
+            row = int(np.argmin(np.abs(log["t_s"] - (tau_s + ctrl._t0))))
+            assert log["t_s"][row] == pytest.approx(tau_s + ctrl._t0, abs=1e-9)
+            trunk_y = log["base_p_world"][row, 1]
+            for k, legs in enumerate(plan.swing_legs):
+                for side, leg in enumerate(legs):
+                    line = plan.targets_world[k, side, 1] - plan.lateral_offsets_m[k, side]
+                    want = sign[leg] * NOMINAL_FOOT_Y_M + follow * trunk_y
+                    assert line == pytest.approx(want, abs=1e-9)
+    with pytest.raises(ConfigError, match="foot_line_follow"):
+        StoneTrotConfig(foot_line_follow=1.5)
 
 
 def test_the_full_stack_runs_on_its_own_sensors() -> None:
@@ -272,8 +302,11 @@ def test_the_legs_the_camera_sees_do_not_reach_the_map() -> None:
     need. The self-filter keeps every stone top flat; without it, the legs are there."""
     tc = TerrainConfig(kind="aligned", seed=4)
     tops = {}
+    # The walk this was measured on (fixed foot lines, no lead bound): there, without the
+    # filter, a front leg stands in the camera's view over stones the hind legs need.
+    fixed = replace(StoneTrotConfig(), foot_line_follow=0.0, planner=FootstepPlannerConfig())
     for enabled in (True, False):
-        cfg = replace(StoneTrotConfig(), self_filter=SelfFilterConfig(enabled=enabled))
+        cfg = replace(fixed, self_filter=SelfFilterConfig(enabled=enabled))
         terrain, ctrl, _ = _trial(tc, cfg, 4.0)
         tops[enabled] = _stone_top_heights(ctrl, terrain)
         assert tops[enabled].size > 1000

@@ -11,7 +11,8 @@ so the nominal sequence itself is a candidate (i = 0 throughout) and a swing fro
 to i has step length s_j = n_j + (i − i')·h. A swing is allowed when s_min ≤ s_j ≤ s_max
 (the step range; a step range end that is not on the lattice is rounded inwards, so by
 less than h) and the foot is not more than ``max_lag_m`` behind its nominal progression
-(i·h ≥ −max_lag_m). At each x_j(i) the lateral offsets o (from the foot's line y_line,
+(i·h ≥ −max_lag_m) nor, with a lead bound, more than ``max_lead_m`` ahead of it
+(i·h ≤ max_lead_m). At each x_j(i) the lateral offsets o (from the foot's line y_line,
 |o| ≤ the lateral limit, in preference order: smallest |o| first, inward first on a tie)
 are looked up in the steppable mask; the first steppable one is the candidate's foothold
 and costs w_lat·o²; a candidate with none is forbidden. The transition costs w_s·(s_j − n_j)²
@@ -62,7 +63,7 @@ BLOCK_CODES: tuple[str, ...] = ("", "gap", "unknown", "range")
 class SearchSpec:
     """The search's parameters (from a planner config): step range (m), lattice spacing
     h (m), lateral offsets in preference order (m, one row per side: 0 left, 1 right),
-    weights (1/m²) and the lag bound (m)."""
+    weights (1/m²), the lag bound and the lead bound (m; None: no lead bound)."""
 
     step_min_m: float
     step_max_m: float
@@ -71,6 +72,7 @@ class SearchSpec:
     step_weight: float
     lateral_weight: float
     max_lag_m: float
+    max_lead_m: float | None = None
 
 
 class FeetSearch(NamedTuple):
@@ -128,6 +130,7 @@ def search_feet(
     y_cand = y_line[:, None] + offsets
     lat_cost = spec.lateral_weight * offsets**2
     lag_cells = math.floor(spec.max_lag_m / h + _EPS)
+    lead_cells = math.floor(spec.max_lead_m / h + _EPS) if spec.max_lead_m is not None else None
     d_lo = np.ceil((spec.step_min_m - nominal_m) / h - _EPS).astype(np.int64)
     d_hi = np.floor((spec.step_max_m - nominal_m) / h + _EPS).astype(np.int64)
     d_min, d_max = int(d_lo.min()), int(d_hi.max())  # one step axis for every swing
@@ -143,6 +146,8 @@ def search_feet(
     lo = hi = 0
     for _ in range(n_swings):
         lo, hi = max(lo + d_min, -lag_cells), hi + d_max
+        if lead_cells is not None:
+            hi = min(hi, lead_cells)
         if hi < lo:
             break
         spans.append((lo, hi - lo + 1))

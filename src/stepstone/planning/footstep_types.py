@@ -73,6 +73,11 @@ class FootstepPlannerConfig:
             m. Allowed [0, 2]. The default, about 1.5 nominal steps at 0.25 m/s, lets a foot
             shorten steps to line up a crossing and reports a gap wider than the largest
             step one or two steps before it.
+        max_lead_m: how far a foot may land ahead of its nominal progression, m; None
+            (the default here) for no bound. Allowed [0, 2]. A lead bound keeps a foot
+            from crossing a gap early and then running ahead of the trunk (a hind foot
+            out of reach, under the belly); the stone trot sets 15 cm
+            (:class:`~stepstone.stack.stones_config.StoneTrotConfig`).
     """
 
     step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
@@ -84,6 +89,7 @@ class FootstepPlannerConfig:
     step_weight: float = 1.0
     lateral_weight: float = 4.0
     max_lag_m: float = 0.2
+    max_lead_m: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -116,6 +122,8 @@ class FootstepPlannerConfig:
         check_range("step_weight", self.step_weight, 1e-12, 1e6)
         check_range("lateral_weight", self.lateral_weight, 0.0, 1e6)
         check_range("max_lag_m", self.max_lag_m, 0.0, 2.0)
+        if self.max_lead_m is not None:
+            check_range("max_lead_m", self.max_lead_m, 0.0, 2.0)
         if (hi - lo) / self.resolution_m > _MAX_CANDIDATES:
             raise ConfigError(
                 f"resolution_m={self.resolution_m!r} gives more than {_MAX_CANDIDATES} step "

@@ -26,7 +26,7 @@ in ``step_range_m``, every touchdown on a steppable cell of its map (front legs
 the edge margin, so a plan never lands outside the mask. The feet are independent (the
 library's gaits take any (l0, l1) in range; the four are searched together, batched):
 the plan's cost is the sum. Not modelled: collisions between feet, and reach limits of
-the legs beyond the step range and the lag bound.
+the legs beyond the step range and the lag and lead bounds.
 
 A foot that cannot keep within ``max_lag_m`` of its nominal progression over the look-ahead
 is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
@@ -164,6 +164,7 @@ class FootstepPlanner:
             step_weight=cfg.step_weight,
             lateral_weight=cfg.lateral_weight,
             max_lag_m=cfg.max_lag_m,
+            max_lead_m=cfg.max_lead_m,
         )
         self._pattern = {swing: _pattern(swing, cfg.n_steps) for swing in FIRST_SWINGS}
 

@@ -22,11 +22,11 @@ cycle the reference starts at the measured CoM position and the desired heading 
     v(τ) = R_z(ψ_d) v_γ(t + τ),   R(τ) = R_z(ψ_d) R_γ(t + τ),   ω(τ) = ω_γ(t + τ)
 
 (plus, with ``path_y_m``, a lateral velocity back to the course's centre line: the
-planner's footholds lie on fixed foot lines, so the trunk is held between them instead of
-drifting off sideways), with t the time since the selected gait's start (γ unwrapped by
-+Δ after its 8 phases) and c the trunk-frame CoM offset. :meth:`hold` replaces the gait
-by a standing reference (zero velocity, level trunk at the gait's height) for the
-controlled stop.
+planner's foot lines are the course's, or follow the trunk from it, so the trunk is held
+near that line instead of drifting off sideways), with t the time since the selected
+gait's start (γ unwrapped by +Δ after its 8 phases) and c the trunk-frame CoM offset.
+:meth:`hold` replaces the gait by a standing reference (zero velocity, level trunk at the
+gait's height) for the controlled stop.
 
 :func:`nominal_steps` turns the commanded speed into the planner's nominal step lengths:
 the equal-step gait's footholds relative to the trunk at touchdown, placed at where the

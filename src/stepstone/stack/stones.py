@@ -10,9 +10,11 @@ schedule, MPC, swing and stance legs) with three parts swapped in:
 * at the start of every trot step (its QS phase, at the first MPC cycle in it) the
   :class:`~stepstone.planning.footsteps.FootstepPlanner` chooses the next steps' footholds
   on the map, from the library's nominal footholds at the commanded speed
-  (:func:`~stepstone.planning.gait_selection.nominal_steps`); the swinging feet aim at
-  them, and :class:`~stepstone.planning.gait_selection.SteppedGaitReference` selects
-  γ(l0, l1) — the MPC's reference, its CoM velocity re-targeted to the chosen steps;
+  (:func:`~stepstone.planning.gait_selection.nominal_steps`) and the feet's lines (the
+  course's, moved with the trunk's sideways offset: ``foot_line_follow``); the swinging
+  feet aim at them, and
+  :class:`~stepstone.planning.gait_selection.SteppedGaitReference` selects γ(l0, l1) —
+  the MPC's reference, its CoM velocity re-targeted to the chosen steps;
 * the **controlled stop**: when the planner finds no reachable foothold sequence (a gap
   wider than the largest step, ground the camera has not seen) or the estimator's
   velocity uncertainty grows past ``max_velocity_std_mps`` (a diverging filter: its
@@ -200,7 +202,7 @@ class StoneTrotController(TrotController):
                 np.clip(nominal, lo, hi),
                 fmap,
                 fmap,
-                self._line_y,
+                self._foot_lines(base),
             )
             self.plans.append((tau_s, plan))
             if plan.feasible:
@@ -212,6 +214,12 @@ class StoneTrotController(TrotController):
         self.stop_decision = reason
         self._hold_since_s = tau_s
         self._stand(p_feet_world)
+
+    def _foot_lines(self, base: BaseState) -> FloatArray:
+        """(4,) world y of the feet's lines this step, m: the course's fixed lines, moved
+        by ``foot_line_follow`` × the trunk's offset from the centre line."""
+        shift = self.stones.foot_line_follow * (float(base.p_world[1]) - self._path_y)
+        return self._line_y + shift
 
     def _paced_x(self, tau_s: float, trunk_x_m: float) -> float:
         """Where the commanded progression puts the trunk now, m: the nominal steps are

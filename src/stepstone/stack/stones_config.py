@@ -33,6 +33,11 @@ def _stone_estimator() -> BaseEstimatorConfig:
     return replace(base, inekf=replace(base.inekf, initial_rotation_std_rad=0.003))
 
 
+def _stone_planner() -> FootstepPlannerConfig:
+    """The planner with the stone trot's band and lead bound (see ``planner`` below)."""
+    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15)
+
+
 @dataclass(frozen=True)
 class StoneTrotConfig:
     """Everything :class:`StoneTrotController` takes.
@@ -41,6 +46,16 @@ class StoneTrotConfig:
         forward, the paper's; its ``reference`` must be "library": the schedule is the
         library gait's at the commanded speed).
     planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
+        Two fields differ from the planner's own defaults, for the trunk-following foot
+        lines (``foot_line_follow``): ``lateral_limit_m`` 12 cm (the lines move with the
+        trunk, so the band also spans its sideways offset from the course's centre line;
+        at 9 cm hind feet stopped before stones off their lines, 3 of 12 hard seeds), and
+        ``max_lead_m`` 15 cm: no foot lands more than that ahead of its nominal
+        progression. Without the bound a hind foot crossed a gap early and landed
+        0.17–0.3 m ahead of its nominal (out of the leg's reach, under the belly), the
+        feet bunched 0.25–0.30 m apart front to hind instead of 0.37, and the trot fell
+        sideways off its diagonals or swung a hind foot short into the next gap
+        (full-stack random seeds 7090, 7103).
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
@@ -90,6 +105,22 @@ class StoneTrotConfig:
         Off by default: the stack was developed on the plain blend, and with the
         correction ``gvmpc`` crossed 78 of 100 random courses (seeds 7000–7099) against
         90 without it (McNemar p = 0.012; mostly hind feet in gaps).
+    foot_line_follow: how far the feet's lines (the planner's nominal lateral positions,
+        ±13 cm) follow the trunk's sideways offset from the course's centre line, in
+        [0, 1]: 0 keeps them fixed on the course, 1 moves them with the trunk (the
+        capture-point logic of the flat trot's Raibert footholds: a foot placed under a
+        fixed line while the trunk has drifted lets it fall further away). Default 1.
+        With fixed lines the footholds stay on the course while the trunk drifts 5–12 cm
+        off them when it marks time before a gap, until the CoM leaves the stance
+        diagonal and the trot falls sideways: 7 falls (6 of them roll) of 13 failures on
+        random seeds 7100–7199. Measured with ``stepstone eval -t random -c gvmpc
+        --trials 100 --seed 7200`` (seeds not used to choose these values): 99/100 with
+        the lines following, the 12 cm band and the 15 cm lead bound, against 93/100
+        with fixed lines, the 9 cm band and no lead bound (the defaults until session 9;
+        0 vs 6 courses crossed by one only, McNemar p = 0.031; the 7 failures there were
+        4 roll falls, 2 hind feet in gaps, 1 stop). Following alone (12 cm band, no lead
+        bound) traded falls for hind feet in gaps: 85/100 against 87/100 on seeds
+        7100–7199, the seeds these values were chosen on.
     max_no_contact_s: with the estimator, how long no foot switch may read contact
         before the robot stops, s: the trot always has two feet down, so a longer silence
         is failed switches (or wiring), and without contacts the filter has no leg
@@ -101,7 +132,7 @@ class StoneTrotConfig:
             reference="library", command=VelocityCommand(vx_mps=0.25)
         )
     )
-    planner: FootstepPlannerConfig = field(default_factory=FootstepPlannerConfig)
+    planner: FootstepPlannerConfig = field(default_factory=_stone_planner)
     state_source: str = "estimator"
     map_source: str = "camera"
     estimator: BaseEstimatorConfig = field(default_factory=_stone_estimator)
@@ -121,6 +152,7 @@ class StoneTrotConfig:
     max_velocity_std_mps: float = 0.08
     max_no_contact_s: float = 0.3
     keep_step_lengths: bool = False
+    foot_line_follow: float = 1.0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -137,6 +169,7 @@ class StoneTrotConfig:
         check_range("max_velocity_std_mps", self.max_velocity_std_mps, 1e-3, 10.0)
         check_range("max_no_contact_s", self.max_no_contact_s, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
+        check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
             if not lo < hi:
