@@ -224,6 +224,12 @@ def test_nominal_steps_beyond_the_range_are_reported() -> None:
     plan = FootstepPlanner().plan(FEET0, "FL+RR", 0.4, strips((-1.0, 3.0)))
     assert not plan.feasible and plan.blocked == "range"
     assert "nominal outruns the step range" in plan.reason
+    # With a lead bound, nominal steps shorter than the range allows block it too, and
+    # the reason names the lead bound, not the lag bound.
+    cfg = FootstepPlannerConfig(step_range_m=(0.05, 0.3), max_lead_m=0.02)
+    short = FootstepPlanner(cfg).plan(FEET0, "FL+RR", 0.0, strips((-1.0, 3.0)))
+    assert not short.feasible and short.blocked == "range"
+    assert "max_lead_m=0.02" in short.reason and "max_lag_m" not in short.reason
 
 
 def test_hind_legs_use_the_hind_map() -> None:

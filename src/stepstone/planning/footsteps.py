@@ -31,15 +31,17 @@ the legs beyond the step range and the lag and lead bounds.
 A foot that cannot keep within ``max_lag_m`` of its nominal progression over the look-ahead
 is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
 seen (``"unknown"``: cells of unknown height or off the map), or nominal steps longer than
-the range allows (``"range"``). Then ``feasible`` is False and ``reason`` says which foot,
-where and why: the closed loop should make a controlled stop, never a blind step — except
-for unseen ground beyond a foot's first ``known_swings`` swings: those land on mapped
-stones, and what lies beyond is mapped as the robot walks on (standing, it would never
-be; a gap found there later is still a controlled stop, from stones). Its
-targets are still steppable: the best footholds up to where it is blocked, then held
-(step length 0, ``planned`` False). Note the criterion is progress: when the nominal
-progression over the look-ahead is shorter than ``max_lag_m`` (a very slow command),
-marking time in front of a gap still counts as feasible (the plan's step lengths are 0).
+the range allows (``"range"``; with a lead bound also nominal steps shorter than it
+allows, so that even the shortest steps run more than ``max_lead_m`` ahead). Then
+``feasible`` is False and ``reason`` says which foot, where and why: the closed loop
+should make a controlled stop, never a blind step — except for unseen ground beyond a
+foot's first ``known_swings`` swings: those land on mapped stones, and what lies beyond
+is mapped as the robot walks on (standing, it would never be; a gap found there later is
+still a controlled stop, from stones). Its targets are still steppable: the best
+footholds up to where it is blocked, then held (step length 0, ``planned`` False). Note
+the criterion is progress: when the nominal progression over the look-ahead is shorter
+than ``max_lag_m`` (a very slow command), marking time in front of a gap still counts as
+feasible (the plan's step lengths are 0).
 
 Use in the closed loop (the stack wires it; a sketch)::
 
@@ -220,13 +222,9 @@ class FootstepPlanner:
                     f"foot_line_y_m={foot_line_y_m!r}: need 4 finite world y values, m"
                 )
         swing_legs, ks_leg, sides = self._pattern[first_swing]
+        leg_nominal = nominal[ks_leg, sides[:, None]]  # (4, swings): each leg's nominal steps
         r = search_feet(
-            self._spec,
-            (front_map, front_map, hind, hind),
-            feet,
-            lines,
-            sides,
-            nominal[ks_leg, sides[:, None]],
+            self._spec, (front_map, front_map, hind, hind), feet, lines, sides, leg_nominal
         )
         targets = np.empty((n_steps, 2, 2))
         steps = np.empty((n_steps, 2))
@@ -243,7 +241,11 @@ class FootstepPlanner:
             bool(code) and (code != "unknown" or int(r.planned[leg].sum()) < known)
             for leg, code in enumerate(r.blocked)
         ]
-        reasons = [self._reason(leg, r, feet[leg], rows[leg]) for leg in range(4) if stops[leg]]
+        reasons = [
+            self._reason(leg, r, feet[leg], rows[leg], leg_nominal[leg])
+            for leg in range(4)
+            if stops[leg]
+        ]
         return FootstepPlan(
             first_swing=first_swing,
             swing_legs=swing_legs,
@@ -260,14 +262,22 @@ class FootstepPlanner:
             cost=float(r.cost.sum()),
         )
 
-    def _reason(self, leg: int, r: FeetSearch, xy0: FloatArray, ks: IntArray) -> str:
-        """One sentence on why a leg is blocked."""
+    def _reason(
+        self, leg: int, r: FeetSearch, xy0: FloatArray, ks: IntArray, nominal_m: FloatArray
+    ) -> str:
+        """One sentence on why a leg is blocked (``nominal_m``: its nominal steps, m)."""
         cfg = self.config
         j = int(r.planned[leg].sum())
         where = f"at its swing {j + 1} of {len(ks)} (trot step {ks[j]})"
         head = f"{LEG_NAMES[leg]} (lift-off x={xy0[0]:.3f} m) is blocked {where}:"
         lo, hi = cfg.step_range_m
         if r.blocked[leg] == "range":
+            if cfg.max_lead_m is not None and float(nominal_m.min()) < lo:
+                return (
+                    f"{head} even steps of {lo:g} m run more than max_lead_m="
+                    f"{cfg.max_lead_m:g} m ahead of the nominal steps (nominal steps down to "
+                    f"{float(nominal_m.min()):.3f} m, shorter than the step range allows)."
+                )
             return (
                 f"{head} even steps of {hi:g} m fall more than max_lag_m={cfg.max_lag_m:g} m "
                 "behind the nominal steps (the nominal outruns the step range)."
