@@ -11,7 +11,8 @@ others. Printed, noise-free | noisy side by side:
   error per metre walked, rad/m; z: final height error, m;
 * rel 1 m: RMS and max error, mm, of where a point seen 1 m of travel earlier lies
   relative to the robot now (the map is built and used in the filter's frame; the hind
-  legs step where the camera saw ≈ 1 m before);
+  legs step where the camera saw ≈ 1 m before), in 3-D and horizontally (xy: where a
+  foot lands);
 * NEES of the 9-dof right-invariant (R, v, p) error, time-averaged, and the fraction of
   steps inside its two-sided 95 % chi-square bounds [2.70, 19.02] (after the first 1 s);
 * tilt σ / err: mean roll/pitch σ of the filter and RMS roll/pitch error, mrad.
@@ -50,7 +51,7 @@ CASES = (("flat", 0.25), ("flat", 0.5), ("aligned", 0.25), ("aligned", 0.5))
 
 
 def _cell(m: dict[str, float] | None, key: str, scale: float, fmt: str) -> str:
-    if m is None:
+    if m is None or key not in m:  # (rows written before a column existed)
         return "—"
     return format(m[key] * scale, fmt)
 
@@ -62,6 +63,8 @@ def _table(rows: list[dict[str, object]]) -> None:
         ("z m", "z_err_final_m", 1.0, "+.3f"),
         ("rel1m rms mm", "rel_rms_m", 1e3, ".1f"),
         ("rel1m max mm", "rel_max_m", 1e3, ".1f"),
+        ("xy rel1m rms mm", "rel_xy_rms_m", 1e3, ".1f"),
+        ("xy rel1m max mm", "rel_xy_max_m", 1e3, ".1f"),
         ("NEES9", "nees9", 1.0, ".1f"),
         ("in95 %", "in95_9", 100.0, ".0f"),
         ("tilt σ mrad", "tilt_sigma_rad", 1e3, ".1f"),

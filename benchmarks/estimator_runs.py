@@ -210,11 +210,14 @@ def _nees_inside(err: FloatArray, cov: FloatArray) -> tuple[float, float]:
     return float(nees.mean()), float(((nees >= lo) & (nees <= hi)).mean())
 
 
-def relative_drift_m(tr: Trace, window_m: float = RELATIVE_WINDOW_M) -> tuple[float, float]:
+def relative_drift_m(
+    tr: Trace, window_m: float = RELATIVE_WINDOW_M, horizontal: bool = False
+) -> tuple[float, float]:
     """(RMS, max) error, m, of where a point seen ``window_m`` of travel earlier is put
     relative to the robot now: the map is built and used in the estimator's frame, so a
     stone seen at t1 (true position p2, under the robot at t2) is placed at
-    p̂1 + R_err1 (p2 − p1); the robot thinks it is at p̂2."""
+    p̂1 + R_err1 (p2 − p1); the robot thinks it is at p̂2. ``horizontal``: the error's
+    x–y part only (where a foot lands; the map's heights are relative to the stones')."""
     travel = np.concatenate(
         [[0.0], np.cumsum(np.linalg.norm(np.diff(tr.p_true[:, :2], axis=0), axis=1))]
     )
@@ -224,7 +227,8 @@ def relative_drift_m(tr: Trace, window_m: float = RELATIVE_WINDOW_M) -> tuple[fl
     if i.size == 0:
         return float("nan"), float("nan")
     seen = tr.p_est[i] + np.einsum("nab,nb->na", tr.R_err[i], tr.p_true[j] - tr.p_true[i])
-    err = np.linalg.norm(seen - tr.p_est[j], axis=1)
+    diff = seen - tr.p_est[j]
+    err = np.linalg.norm(diff[:, :2] if horizontal else diff, axis=1)
     return float(np.sqrt(np.mean(err**2))), float(err.max())
 
 
@@ -238,6 +242,7 @@ def metrics(tr: Trace, skip_s: float = 1.0) -> dict[str, float]:
     obs = [0, 1, 3, 4, 5]  # roll, pitch (world), velocity: the observable part
     nees5, in5 = _nees_inside(tr.xi[late][:, obs], tr.cov[late][:, obs][:, :, obs])
     rel_rms, rel_max = relative_drift_m(tr)
+    rel_xy_rms, rel_xy_max = relative_drift_m(tr, horizontal=True)
     sigma_tilt = np.sqrt(0.5 * (tr.cov[late, 0, 0] + tr.cov[late, 1, 1]))
     err_tilt = np.sqrt(0.5 * (tr.xi[late, 0] ** 2 + tr.xi[late, 1] ** 2))
     return {
@@ -248,6 +253,8 @@ def metrics(tr: Trace, skip_s: float = 1.0) -> dict[str, float]:
         "z_err_max_m": float(np.abs(err[:, 2]).max()),
         "rel_rms_m": rel_rms,
         "rel_max_m": rel_max,
+        "rel_xy_rms_m": rel_xy_rms,
+        "rel_xy_max_m": rel_xy_max,
         "nees9": nees9,
         "in95_9": in9,
         "nees5": nees5,
