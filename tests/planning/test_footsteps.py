@@ -166,6 +166,31 @@ def test_the_lead_bound_keeps_a_foot_from_running_ahead_of_its_progression() -> 
     assert not stuck.plan(FEET0, "FL+RR", 0.125, fmap).feasible
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="known limitation (session 10): the lead bound is measured from each replan's "
+    "lift-off, so a foot at a gap's edge whose crossing is longer than its nominal step "
+    "plus max_lead_m is always planned to cross one swing later, and never does",
+)
+def test_a_foot_at_a_gap_edge_crosses_when_replanned_step_by_step() -> None:
+    """The closed loop's use of the planner: execute the first step of each plan, replan
+    from where the feet now stand. Feet at the near stone's edge (x = 0), far stone from
+    0.27 m, nominal steps 0.07 m, lead bound 0.15 m: the crossing cannot be the first
+    swing (lead 0.2), so every plan crosses at the second — from where it stands again.
+    (On aligned course 7307 with both oracles the robot marked time like this for 30 s;
+    without the bound it crosses at once: both checked in session 10.)"""
+    fmap = strips((-1.0, 0.0), (0.27, 3.0))
+    planner = FootstepPlanner(FootstepPlannerConfig(max_lead_m=0.15))
+    feet, swing = FEET0.copy(), "FL+RR"
+    for _ in range(8):
+        plan = planner.plan(feet, swing, 0.07, fmap)
+        assert plan.feasible
+        for side, leg in enumerate(plan.swing_legs[0]):
+            feet[leg] = plan.targets_world[0, side]
+        swing = "FR+RL" if swing == "FL+RR" else "FL+RR"
+    assert np.all(feet[:, 0] >= 0.27), feet[:, 0]
+
+
 # ---------------------------------------------------------------- infeasibility
 def test_a_gap_wider_than_the_largest_step_is_infeasible_with_a_reason() -> None:
     fmap = strips((-1.0, 0.05), (0.40, 3.0))
