@@ -68,7 +68,9 @@ def brute_force(
     """Least cost over every sequence of candidate swings (steps n + d·h within the
     range, offsets k·δ within the limit) that lands on steppable cells and never falls
     more than max_lag_m behind the nominal progression (nor, with a lead bound, more than
-    max_lead_m ahead of it); inf if there is none."""
+    max_lead_m ahead of it — edge_lead_m on a first swing that cannot progress more than
+    edge_progress_m within max_lead_m while its nominal step is longer than that, which
+    must then progress if it can); inf if there is none."""
     h, (lo, hi) = cfg.resolution_m, cfg.step_range_m
     n_o = math.floor(cfg.lateral_limit_m / cfg.lateral_resolution_m + 1e-9)
     offsets = np.arange(-n_o, n_o + 1) * cfg.lateral_resolution_m
@@ -83,9 +85,21 @@ def brute_force(
     x = xy0[0] + np.cumsum(combos[:, :, 0], axis=1)
     pts = np.stack([x, y_line + combos[:, :, 1]], axis=-1)
     ok = fmap.is_steppable(pts).all(axis=1)
-    ok &= (x >= xy0[0] + np.cumsum(nominal) - cfg.max_lag_m - 1e-9).all(axis=1)
+    x_nominal = xy0[0] + np.cumsum(nominal)
+    ok &= (x >= x_nominal - cfg.max_lag_m - 1e-9).all(axis=1)
     if cfg.max_lead_m is not None:
-        ok &= (x <= xy0[0] + np.cumsum(nominal) + cfg.max_lead_m + 1e-9).all(axis=1)
+        lead = np.full(len(nominal), cfg.max_lead_m)
+        if cfg.edge_lead_m is not None:  # a first swing that cannot progress: relieved
+            step, offset = np.asarray(per_swing[0]).T
+            first = fmap.is_steppable(np.stack([xy0[0] + step, y_line + offset], axis=-1))
+            first &= step >= nominal[0] - cfg.max_lag_m - 1e-9
+            ahead = step > cfg.edge_progress_m + 1e-9
+            stuck = not (first & ahead & (step <= nominal[0] + cfg.max_lead_m + 1e-9)).any()
+            if stuck and nominal[0] > cfg.edge_progress_m + 1e-9:
+                lead[0] = cfg.edge_lead_m
+                if (first & ahead & (step <= nominal[0] + cfg.edge_lead_m + 1e-9)).any():
+                    ok &= combos[:, 0, 0] > cfg.edge_progress_m + 1e-9
+        ok &= (x <= x_nominal + lead + 1e-9).all(axis=1)
     cost = cfg.step_weight * ((combos[:, :, 0] - nominal) ** 2).sum(axis=1)
     cost += cfg.lateral_weight * (combos[:, :, 1] ** 2).sum(axis=1)
     return float(cost[ok].min()) if ok.any() else math.inf

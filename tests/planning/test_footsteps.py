@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from stepstone.errors import ConfigError, SensorError, StepstoneError
 from stepstone.library import GaitLibrary, LibraryGrid
 from stepstone.library.step_lengths import SWING_LEGS
+from stepstone.perception.footholds import FootholdMap
 from stepstone.planning.footsteps import FootstepPlanner, FootstepPlannerConfig
 from tests.planning.footstep_cases import (
     FEET0,
@@ -75,12 +78,16 @@ def test_the_first_foothold_is_the_steppable_one_nearest_the_nominal(
 
 
 # ------------------------------------------------------------------ brute force
-@pytest.mark.parametrize(("lookahead", "max_lead_m"), [(2, None), (3, None), (2, 0.04)])
+@pytest.mark.parametrize(
+    ("lookahead", "max_lead_m", "edge_lead_m"),
+    [(2, None, None), (3, None, None), (2, 0.04, None), (2, 0.04, 0.12)],
+)
 def test_the_plan_is_the_brute_force_optimum_on_random_maps(
-    lookahead: int, max_lead_m: float | None
+    lookahead: int, max_lead_m: float | None, edge_lead_m: float | None
 ) -> None:
     cfg = FootstepPlannerConfig(
         max_lead_m=max_lead_m,
+        edge_lead_m=edge_lead_m,
         step_range_m=(-0.06, 0.2),
         resolution_m=0.02,
         lateral_limit_m=0.02,
@@ -91,7 +98,7 @@ def test_the_plan_is_the_brute_force_optimum_on_random_maps(
     )
     planner = FootstepPlanner(cfg)
     rng = np.random.default_rng(12)
-    n_feasible = n_blocked = 0
+    n_feasible = n_blocked = n_relieved = 0
     for _ in range(8 if lookahead == 2 else 3):
         front, hind = random_map(rng), random_map(rng)
         feet = np.column_stack([rng.uniform(-0.3, 0.0, 4), LINES])
@@ -116,9 +123,11 @@ def test_the_plan_is_the_brute_force_optimum_on_random_maps(
                 assert plan.foot_blocked[leg] in ("gap", "range")
         n_feasible += int(plan.feasible)
         n_blocked += int(not plan.feasible)
+        n_relieved += int(plan.foot_edge_relief.sum())
         if plan.feasible:
             assert plan.cost == pytest.approx(sum(costs), rel=1e-9, abs=1e-15)
     assert n_feasible and n_blocked  # both kinds of answer occurred
+    assert (n_relieved > 0) == (edge_lead_m is not None), n_relieved
 
 
 # ------------------------------------------------------------------ look-ahead
@@ -166,29 +175,81 @@ def test_the_lead_bound_keeps_a_foot_from_running_ahead_of_its_progression() -> 
     assert not stuck.plan(FEET0, "FL+RR", 0.125, fmap).feasible
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limitation (session 10): the lead bound is measured from each replan's "
-    "lift-off, so a foot at a gap's edge whose crossing is longer than its nominal step "
-    "plus max_lead_m is always planned to cross one swing later, and never does",
-)
-def test_a_foot_at_a_gap_edge_crosses_when_replanned_step_by_step() -> None:
+def _replan_step_by_step(
+    planner: FootstepPlanner, fmap: FootholdMap, n: int
+) -> NDArray[np.float64]:
     """The closed loop's use of the planner: execute the first step of each plan, replan
-    from where the feet now stand. Feet at the near stone's edge (x = 0), far stone from
-    0.27 m, nominal steps 0.07 m, lead bound 0.15 m: the crossing cannot be the first
-    swing (lead 0.2), so every plan crosses at the second — from where it stands again.
-    (On aligned course 7307 with both oracles the robot marked time like this for 30 s;
-    without the bound it crosses at once: both checked in session 10.)"""
-    fmap = strips((-1.0, 0.0), (0.27, 3.0))
-    planner = FootstepPlanner(FootstepPlannerConfig(max_lead_m=0.15))
+    from where the feet now stand (nominal steps 0.07 m); the feet after ``n`` steps."""
     feet, swing = FEET0.copy(), "FL+RR"
-    for _ in range(8):
+    for _ in range(n):
         plan = planner.plan(feet, swing, 0.07, fmap)
         assert plan.feasible
         for side, leg in enumerate(plan.swing_legs[0]):
             feet[leg] = plan.targets_world[0, side]
         swing = "FR+RL" if swing == "FL+RR" else "FL+RR"
+    return feet
+
+
+def test_a_foot_at_a_gap_edge_crosses_when_replanned_step_by_step() -> None:
+    """Feet at the near stone's edge (x = 0), far stone from 0.27 m, nominal steps 0.07 m,
+    lead bound 0.15 m: the crossing cannot be a first swing (0.2 ahead of the nominal), so
+    with the bound alone every plan crosses at the second swing — from where it stands
+    again, for ever (on aligned course 7307 with both oracles the robot marked time like
+    this for 30 s). With the edge relief each foot crosses on its next swing."""
+    fmap = strips((-1.0, 0.0), (0.27, 3.0))
+    stuck = _replan_step_by_step(FootstepPlanner(FootstepPlannerConfig(max_lead_m=0.15)), fmap, 8)
+    assert np.all(stuck[:, 0] < 0.05), stuck[:, 0]  # the deadlock the relief is for
+    planner = FootstepPlanner(FootstepPlannerConfig(max_lead_m=0.15, edge_lead_m=0.25))
+    plan = planner.plan(FEET0, "FL+RR", 0.07, fmap)
+    np.testing.assert_array_equal(plan.foot_edge_relief, [True] * 4)
+    np.testing.assert_allclose(plan.step_lengths_m[0], 0.27, atol=RES)  # FL and RR cross
+    assert_planned_steppable(plan, fmap, fmap)
+    feet = _replan_step_by_step(planner, fmap, 2)
     assert np.all(feet[:, 0] >= 0.27), feet[:, 0]
+
+
+def test_the_edge_relief_leaves_a_foot_that_can_progress_alone() -> None:
+    """A foot with room on its stone keeps the lead bound (no early crossing): the stone
+    reaches 0.10 m, so the first swing steps on it and crosses one swing later; and the
+    plan is the one without any relief."""
+    fmap = strips((-1.0, 0.10), (0.27, 3.0))
+    bound = FootstepPlannerConfig(max_lead_m=0.15)
+    relief = FootstepPlanner(replace(bound, edge_lead_m=0.25)).plan(FEET0, "FL+RR", 0.07, fmap)
+    plain = FootstepPlanner(bound).plan(FEET0, "FL+RR", 0.07, fmap)
+    assert not relief.foot_edge_relief.any()
+    np.testing.assert_array_equal(relief.targets_world, plain.targets_world)
+    assert np.all(relief.step_lengths_m[0] <= 0.10 + RES)
+
+
+def test_a_foot_ahead_of_its_nominal_waits_at_the_edge() -> None:
+    """Nominal steps of 0.02 m (≤ edge_progress_m: the foot is ahead of where the trunk
+    wants it): standing at the edge is waiting, not a deadlock; no relief, no crossing."""
+    fmap = strips((-1.0, 0.0), (0.27, 3.0))
+    cfg = FootstepPlannerConfig(max_lead_m=0.15, edge_lead_m=0.25)
+    plan = FootstepPlanner(cfg).plan(FEET0, "FL+RR", 0.02, fmap)
+    assert plan.feasible and not plan.foot_edge_relief.any()
+    assert np.all(plan.step_lengths_m[0] <= 0.0 + RES)
+
+
+def test_the_edge_relief_is_bounded_by_edge_lead() -> None:
+    """A crossing beyond the raised bound stays inadmissible: far stone from 0.40 m needs
+    0.33 m beyond the 0.07 m nominal, more than 0.25; the foot stands (or the plan
+    crosses later), it never lands beyond nominal + edge_lead_m on its first swing."""
+    fmap = strips((-1.0, 0.0), (0.40, 3.0))
+    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.4), max_lead_m=0.15, edge_lead_m=0.25)
+    plan = FootstepPlanner(cfg).plan(FEET0, "FL+RR", 0.07, fmap)
+    assert plan.foot_edge_relief.all()
+    assert np.all(plan.step_lengths_m[0] <= 0.07 + 0.25 + 1e-9)
+    assert np.all(plan.step_lengths_m[0] < 0.40)
+
+
+def test_edge_lead_needs_a_lead_bound_and_is_at_least_it() -> None:
+    with pytest.raises(ConfigError, match="edge_lead_m"):
+        FootstepPlannerConfig(edge_lead_m=0.25)
+    with pytest.raises(ConfigError, match="edge_lead_m"):
+        FootstepPlannerConfig(max_lead_m=0.15, edge_lead_m=0.1)
+    with pytest.raises(ConfigError, match="edge_progress_m"):
+        FootstepPlannerConfig(edge_progress_m=-0.01)
 
 
 # ---------------------------------------------------------------- infeasibility

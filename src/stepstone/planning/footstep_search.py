@@ -12,7 +12,14 @@ to i has step length s_j = n_j + (i − i')·h. A swing is allowed when s_min �
 (the step range; a step range end that is not on the lattice is rounded inwards, so by
 less than h) and the foot is not more than ``max_lag_m`` behind its nominal progression
 (i·h ≥ −max_lag_m) nor, with a lead bound, more than ``max_lead_m`` ahead of it
-(i·h ≤ max_lead_m). At each x_j(i) the lateral offsets o (from the foot's line y_line,
+(i·h ≤ max_lead_m). The lead bound is measured from each plan's lift-off, so a foot
+standing at a gap's near edge, whose crossing is longer than its nominal step plus
+max_lead_m, would be planned to mark time and cross one swing later — at every replan,
+never crossing. So a foot whose first swing cannot progress within the lead bound (no
+steppable touchdown in range more than ``edge_progress_m`` ahead of its lift-off) though
+its nominal step is longer than that has its first swing's bound raised to
+``edge_lead_m`` and, where that admits a progressing touchdown, must take one
+(``edge_relief``). At each x_j(i) the lateral offsets o (from the foot's line y_line,
 |o| ≤ the lateral limit, in preference order: smallest |o| first, inward first on a tie)
 are looked up in the steppable mask; the first steppable one is the candidate's foothold
 and costs w_lat·o²; a candidate with none is forbidden. The transition costs w_s·(s_j − n_j)²
@@ -62,8 +69,10 @@ BLOCK_CODES: tuple[str, ...] = ("", "gap", "unknown", "range")
 @dataclass(frozen=True)
 class SearchSpec:
     """The search's parameters (from a planner config): step range (m), lattice spacing
-    h (m), lateral offsets in preference order (m, one row per side: 0 left, 1 right),
-    weights (1/m²), the lag bound and the lead bound (m; None: no lead bound)."""
+        h (m), lateral offsets in preference order (m, one row per side: 0 left, 1 right),
+        weights (1/m²), the lag bound and the lead bound (m; None: no lead bound), the first
+    swing's lead bound at a gap's edge and the progress that counts as not standing there
+    (m; ``edge_lead_m`` None: no relief)."""
 
     step_min_m: float
     step_max_m: float
@@ -73,6 +82,8 @@ class SearchSpec:
     lateral_weight: float
     max_lag_m: float
     max_lead_m: float | None = None
+    edge_lead_m: float | None = None
+    edge_progress_m: float = 0.03
 
 
 class FeetSearch(NamedTuple):
@@ -87,7 +98,8 @@ class FeetSearch(NamedTuple):
     lift-off x if none); ``window_x_m`` per foot the x-window it could not land in when
     blocked by a gap or unknown terrain (else None), m; ``unknown_fraction`` per foot the
     fraction of that window's points (x lattice × lateral band) the map has no height for
-    (0 when not blocked by unknown terrain)."""
+    (0 when not blocked by unknown terrain); ``edge_relief`` (F,) whether the foot's first
+    swing had its lead bound raised at a gap's edge (module docstring)."""
 
     xy_world: FloatArray
     step_m: FloatArray
@@ -98,6 +110,7 @@ class FeetSearch(NamedTuple):
     frontier_x_m: FloatArray
     window_x_m: tuple[tuple[float, float] | None, ...]
     unknown_fraction: tuple[float, ...]
+    edge_relief: BoolArray
 
 
 def lateral_offsets(limit_m: float, resolution_m: float) -> FloatArray:
@@ -131,6 +144,9 @@ def search_feet(
     lat_cost = spec.lateral_weight * offsets**2
     lag_cells = math.floor(spec.max_lag_m / h + _EPS)
     lead_cells = math.floor(spec.max_lead_m / h + _EPS) if spec.max_lead_m is not None else None
+    edge_cells = None
+    if lead_cells is not None and spec.edge_lead_m is not None:
+        edge_cells = max(lead_cells, math.floor(spec.edge_lead_m / h + _EPS))
     d_lo = np.ceil((spec.step_min_m - nominal_m) / h - _EPS).astype(np.int64)
     d_hi = np.floor((spec.step_max_m - nominal_m) / h + _EPS).astype(np.int64)
     d_min, d_max = int(d_lo.min()), int(d_hi.max())  # one step axis for every swing
@@ -144,10 +160,10 @@ def search_feet(
     # of every swing up at once.
     spans: list[tuple[int, int]] = []  # (lo_j, n_i) per swing
     lo = hi = 0
-    for _ in range(n_swings):
+    for j in range(n_swings):
         lo, hi = max(lo + d_min, -lag_cells), hi + d_max
         if lead_cells is not None:
-            hi = min(hi, lead_cells)
+            hi = min(hi, edge_cells if j == 0 and edge_cells is not None else lead_cells)
         if hi < lo:
             break
         spans.append((lo, hi - lo + 1))
@@ -165,6 +181,19 @@ def search_feet(
             ok[lk.feet] = lk.steppable(x_all[lk.feet])
     first_all = ok.argmax(axis=2)  # the preferred steppable offset of each candidate
     node_all = np.where(ok.any(axis=2), lat_cost[rows_f, first_all], np.inf)
+    relief = np.zeros(n_feet, dtype=np.bool_)
+    if edge_cells is not None and spans:
+        assert lead_cells is not None
+        relief = _edge_relief(
+            node_all[:, : cuts[1]],
+            i_all[: cuts[1]],
+            x_all[:, : cuts[1]] - xy0[:, :1],
+            d_lo[:, 0],
+            d_hi[:, 0],
+            lead_cells,
+            h,
+            spec.edge_progress_m,
+        )
 
     prev, prev_lo = np.zeros((n_feet, 1)), 0
     back: list[_Swing] = []
@@ -213,8 +242,48 @@ def search_feet(
     step = xy[:, :, 0] - np.concatenate([xy0[:, :1], xy[:, :-1, 0]], axis=1)
     lateral = xy[:, :, 1] - y_line[:, None]
     return FeetSearch(
-        xy, step, lateral, planned, cost_f, tuple(blocked), frontier, tuple(window), tuple(unknown)
+        xy,
+        step,
+        lateral,
+        planned,
+        cost_f,
+        tuple(blocked),
+        frontier,
+        tuple(window),
+        tuple(unknown),
+        relief,
     )
+
+
+def _edge_relief(
+    node: FloatArray,
+    i0: IntArray,
+    ahead_m: FloatArray,
+    d_lo: IntArray,
+    d_hi: IntArray,
+    lead_cells: int,
+    h: float,
+    progress_m: float,
+) -> BoolArray:
+    """Applies the first swing's lead bound, in place, to its node costs ``node`` (F, n):
+    lattice indices ``i0`` (n,), each candidate's x minus the lift-off ``ahead_m`` (F, n),
+    the step range per foot [``d_lo``, ``d_hi``] (cells from the nominal step). A foot that
+    can progress (a steppable touchdown in range, within the bound, more than
+    ``progress_m`` ahead) keeps the bound, and so does one whose nominal step is no more
+    than ``progress_m`` (h: the lattice spacing); one that cannot is relieved: its candidates
+    beyond the bound stay, and where one of them progresses it must take one. Returns
+    (F,) relieved."""
+    usable = np.isfinite(node) & (i0 >= d_lo[:, None]) & (i0 <= d_hi[:, None])
+    within = np.broadcast_to(i0 <= lead_cells, node.shape)
+    progress = ahead_m > progress_m + _EPS
+    # A foot ahead of its nominal progression (nominal step ≤ progress) is waiting for
+    # the trunk, not stuck: it keeps the bound.
+    wanted = ahead_m[:, 0] - i0[0] * h > progress_m + _EPS
+    relieved = wanted & ~(usable & within & progress).any(axis=1)
+    node[~relieved[:, None] & ~within] = np.inf
+    must = relieved & (usable & progress).any(axis=1)
+    node[must[:, None] & ~progress] = np.inf
+    return relieved
 
 
 def _diagnose(

@@ -78,6 +78,21 @@ class FootstepPlannerConfig:
             from crossing a gap early and then running ahead of the trunk (a hind foot
             out of reach, under the belly); the stone trot sets 15 cm
             (:class:`~stepstone.stack.stones_config.StoneTrotConfig`).
+        edge_lead_m: with a lead bound, the first swing's bound for a foot standing at a
+            gap's near edge, m; None (the default here) for none. The bound is measured
+            from each plan's lift-off, so a foot there whose crossing is longer than its
+            nominal step plus ``max_lead_m`` is planned to mark time and cross a swing
+            later — at every replan, never crossing (the robot marked time 30 s on aligned
+            course 7307). A foot whose first swing cannot progress within ``max_lead_m``
+            (no steppable touchdown more than ``edge_progress_m`` ahead of its lift-off)
+            while its nominal step is longer than that (a foot ahead of its nominal is
+            waiting for the trunk, not stuck) has that swing's bound raised to this, and
+            where it then admits a progressing touchdown, takes one. Allowed
+            [max_lead_m, 2]; the stone trot sets 25 cm.
+        edge_progress_m: the forward distance from its lift-off a first swing must reach
+            not to count as standing at the edge, m. Allowed [0, 0.2]. Default 3 cm: a
+            foot at a mask's edge creeps a cell or two (measured: 1 cm steps while marking
+            time).
     """
 
     step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
@@ -90,6 +105,8 @@ class FootstepPlannerConfig:
     lateral_weight: float = 4.0
     max_lag_m: float = 0.2
     max_lead_m: float | None = None
+    edge_lead_m: float | None = None
+    edge_progress_m: float = 0.03
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -124,6 +141,14 @@ class FootstepPlannerConfig:
         check_range("max_lag_m", self.max_lag_m, 0.0, 2.0)
         if self.max_lead_m is not None:
             check_range("max_lead_m", self.max_lead_m, 0.0, 2.0)
+        if self.edge_lead_m is not None:
+            if self.max_lead_m is None:
+                raise ConfigError(
+                    f"edge_lead_m={self.edge_lead_m!r} raises the lead bound max_lead_m at a "
+                    "gap's edge, and there is none: set max_lead_m, or edge_lead_m=None"
+                )
+            check_range("edge_lead_m", self.edge_lead_m, self.max_lead_m, 2.0)
+        check_range("edge_progress_m", self.edge_progress_m, 0.0, 0.2)
         if (hi - lo) / self.resolution_m > _MAX_CANDIDATES:
             raise ConfigError(
                 f"resolution_m={self.resolution_m!r} gives more than {_MAX_CANDIDATES} step "
@@ -173,6 +198,8 @@ class FootstepPlan:
             (False also for a leg blocked by unmapped ground beyond its ``known_swings``,
             which does not make the plan infeasible).
         foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
+        foot_edge_relief: (4,) per leg, its first swing stood at a gap's edge and had its
+            lead bound raised to ``edge_lead_m`` (:class:`FootstepPlannerConfig`).
         foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
             within its look-ahead (for a blocked leg: where the steppable terrain it can
             reach ends), m.
@@ -191,6 +218,7 @@ class FootstepPlan:
     planned: BoolArray
     foot_feasible: BoolArray
     foot_blocked: tuple[str, ...]
+    foot_edge_relief: BoolArray
     foot_frontier_x_m: FloatArray
     feasible: bool
     reason: str

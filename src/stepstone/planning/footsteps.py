@@ -32,7 +32,9 @@ A foot that cannot keep within ``max_lag_m`` of its nominal progression over the
 is *blocked* — a gap wider than the largest step (``"gap"``), footholds the map has not
 seen (``"unknown"``: cells of unknown height or off the map), or nominal steps longer than
 the range allows (``"range"``; with a lead bound also nominal steps shorter than it
-allows, so that even the shortest steps run more than ``max_lead_m`` ahead). Then
+allows, so that even the shortest steps run more than ``max_lead_m`` ahead; a foot
+standing at a gap's near edge has its first swing's lead bound raised to
+``edge_lead_m``, or it would mark time there at every replan). Then
 ``feasible`` is False and ``reason`` says which foot, where and why: the closed loop
 should make a controlled stop, never a blind step — except for unseen ground beyond a
 foot's first ``known_swings`` swings: those land on mapped stones, and what lies beyond
@@ -167,6 +169,8 @@ class FootstepPlanner:
             lateral_weight=cfg.lateral_weight,
             max_lag_m=cfg.max_lag_m,
             max_lead_m=cfg.max_lead_m,
+            edge_lead_m=cfg.edge_lead_m,
+            edge_progress_m=cfg.edge_progress_m,
         )
         self._pattern = {swing: _pattern(swing, cfg.n_steps) for swing in FIRST_SWINGS}
 
@@ -256,6 +260,7 @@ class FootstepPlanner:
             planned=_frozen(planned),
             foot_feasible=_frozen(np.array([not code for code in r.blocked])),
             foot_blocked=r.blocked,
+            foot_edge_relief=_frozen(r.edge_relief.copy()),
             foot_frontier_x_m=_frozen(r.frontier_x_m),
             feasible=not reasons,
             reason=" ".join(reasons),

@@ -35,7 +35,7 @@ def _stone_estimator() -> BaseEstimatorConfig:
 
 def _stone_planner() -> FootstepPlannerConfig:
     """The planner with the stone trot's band and lead bound (see ``planner`` below)."""
-    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15)
+    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15, edge_lead_m=0.25)
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,10 @@ class StoneTrotConfig:
         0.17–0.3 m ahead of its nominal (out of the leg's reach, under the belly), the
         feet bunched 0.25–0.30 m apart front to hind instead of 0.37, and the trot fell
         sideways off its diagonals or swung a hind foot short into the next gap
-        (full-stack random seeds 7090, 7103).
+        (full-stack random seeds 7090, 7103). And ``edge_lead_m`` 25 cm: a foot standing
+        at a gap's near edge may cross up to that far ahead of its nominal (with the
+        lead bound alone all four feet marked time at their stones' edges for 30 s on
+        aligned 7307, both oracles; at 25 cm it crossed).
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
