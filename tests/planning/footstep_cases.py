@@ -68,9 +68,9 @@ def brute_force(
     """Least cost over every sequence of candidate swings (steps n + d·h within the
     range, offsets k·δ within the limit) that lands on steppable cells and never falls
     more than max_lag_m behind the nominal progression (nor, with a lead bound, more than
-    max_lead_m ahead of it — edge_lead_m on a first swing that cannot progress more than
-    edge_progress_m within max_lead_m while its nominal step is longer than that, which
-    must then progress if it can); inf if there is none."""
+    max_lead_m ahead of it — edge_lead_m for a foot whose first swing cannot progress more
+    than edge_progress_m within max_lead_m while its nominal step is longer than that,
+    which must then progress if it can); inf if there is none."""
     h, (lo, hi) = cfg.resolution_m, cfg.step_range_m
     n_o = math.floor(cfg.lateral_limit_m / cfg.lateral_resolution_m + 1e-9)
     offsets = np.arange(-n_o, n_o + 1) * cfg.lateral_resolution_m
@@ -96,7 +96,7 @@ def brute_force(
             ahead = step > cfg.edge_progress_m + 1e-9
             stuck = not (first & ahead & (step <= nominal[0] + cfg.max_lead_m + 1e-9)).any()
             if stuck and nominal[0] > cfg.edge_progress_m + 1e-9:
-                lead[0] = cfg.edge_lead_m
+                lead[:] = cfg.edge_lead_m
                 if (first & ahead & (step <= nominal[0] + cfg.edge_lead_m + 1e-9)).any():
                     ok &= combos[:, 0, 0] > cfg.edge_progress_m + 1e-9
         ok &= (x <= x_nominal + lead + 1e-9).all(axis=1)

@@ -64,6 +64,43 @@ def test_the_reference_follows_the_gait_from_the_step_start(library: GaitLibrary
     assert moved > 0.1  # 0.5 s of a 0.28 m/s trot
 
 
+def test_the_support_correction_pulls_a_lagging_trunk_over_its_feet(
+    library: GaitLibrary,
+) -> None:
+    """γ's trunk over γ's feet, placed on the feet as they stand: a CoM exactly there gets
+    γ's own velocity; one behind it by e gets + gain·e in x (at most the limit), along
+    the whole horizon; with gain 0 nothing changes."""
+    ref = _reference(library)
+    shift = 1.3  # the feet stand 1.3 m further along world x than γ's own feet
+    gait = ref.select(
+        2, np.array([0.1, 0.1]), np.array([0.1, 0.1]), feet_x_m=gait_feet_x(library) + shift
+    )
+    tau = 2 * ref.step_period_s + 0.05
+    p_gamma = ref._gamma(tau)[0]
+    com_x = p_gamma[0] + shift + ref._com_body[0]  # level trunk, heading 0
+
+    def vx(lag_m: float, gain: float) -> list[float]:
+        ref.support_gain_per_s = gain
+        here = RigidBodyState(
+            np.array([com_x - lag_m, 0.0, 0.3]), np.zeros(3), np.eye(3), np.zeros(3)
+        )
+        return [s.v_world[0] for s in ref.trajectory(here, tau)]
+
+    plain = vx(0.0, 0.0)
+    np.testing.assert_allclose(vx(0.0, 1.5), plain, atol=1e-12)
+    np.testing.assert_allclose(vx(0.04, 0.0), plain, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(vx(0.04, 1.5), plain), 0.06, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(vx(-0.02, 1.5), plain), -0.03, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(vx(0.5, 1.5), plain), ref.max_support_speed_mps)
+    assert gait.footholds_m.shape == (5, 4, 3)
+
+
+def gait_feet_x(library: GaitLibrary) -> np.ndarray:
+    """World x of the four feet at the start of γ((0.1, 0.1), (0.1, 0.1)), in γ's frame."""
+    ref = _reference(library)
+    return ref.select(2, np.array([0.1, 0.1]), np.array([0.1, 0.1])).footholds_m[0, :, 0]
+
+
 def test_hold_is_a_standing_reference(library: GaitLibrary) -> None:
     ref = _reference(library)
     ref.select(0, np.array([0.1, 0.1]), np.array([0.1, 0.1]))

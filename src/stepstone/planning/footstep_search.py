@@ -17,8 +17,8 @@ standing at a gap's near edge, whose crossing is longer than its nominal step pl
 max_lead_m, would be planned to mark time and cross one swing later — at every replan,
 never crossing. So a foot whose first swing cannot progress within the lead bound (no
 steppable touchdown in range more than ``edge_progress_m`` ahead of its lift-off) though
-its nominal step is longer than that has its first swing's bound raised to
-``edge_lead_m`` and, where that admits a progressing touchdown, must take one
+its nominal step is longer than that has the bound raised to ``edge_lead_m`` for this
+plan and, where that admits a progressing first touchdown, must take one
 (``edge_relief``). At each x_j(i) the lateral offsets o (from the foot's line y_line,
 |o| ≤ the lateral limit, in preference order: smallest |o| first, inward first on a tie)
 are looked up in the steppable mask; the first steppable one is the candidate's foothold
@@ -159,11 +159,11 @@ def search_feet(
     # lo_j = max(lo_{j−1} + d_min, −lag) and hi_j = hi_{j−1} + d_max. Look every candidate
     # of every swing up at once.
     spans: list[tuple[int, int]] = []  # (lo_j, n_i) per swing
-    lo = hi = 0
-    for j in range(n_swings):
+    lo = hi = 0  # with an edge relief, every swing's lattice reaches the raised bound
+    for _ in range(n_swings):
         lo, hi = max(lo + d_min, -lag_cells), hi + d_max
         if lead_cells is not None:
-            hi = min(hi, edge_cells if j == 0 and edge_cells is not None else lead_cells)
+            hi = min(hi, lead_cells if edge_cells is None else edge_cells)
         if hi < lo:
             break
         spans.append((lo, hi - lo + 1))
@@ -194,6 +194,9 @@ def search_feet(
             h,
             spec.edge_progress_m,
         )
+        # The others keep the bound over the whole look-ahead; a relieved foot has the
+        # raised one throughout (else, having crossed far ahead, it could not stand there).
+        node_all[~relief[:, None] & (i_all > lead_cells)[None, :]] = np.inf
 
     prev, prev_lo = np.zeros((n_feet, 1)), 0
     back: list[_Swing] = []
@@ -265,22 +268,21 @@ def _edge_relief(
     h: float,
     progress_m: float,
 ) -> BoolArray:
-    """Applies the first swing's lead bound, in place, to its node costs ``node`` (F, n):
-    lattice indices ``i0`` (n,), each candidate's x minus the lift-off ``ahead_m`` (F, n),
-    the step range per foot [``d_lo``, ``d_hi``] (cells from the nominal step). A foot that
-    can progress (a steppable touchdown in range, within the bound, more than
-    ``progress_m`` ahead) keeps the bound, and so does one whose nominal step is no more
-    than ``progress_m`` (h: the lattice spacing); one that cannot is relieved: its candidates
-    beyond the bound stay, and where one of them progresses it must take one. Returns
-    (F,) relieved."""
+    """Which feet are relieved of the lead bound, from the first swing's node costs
+    ``node`` (F, n) (lattice indices ``i0`` (n,), each candidate's x minus the lift-off
+    ``ahead_m`` (F, n), the step range per foot [``d_lo``, ``d_hi``] in cells from the
+    nominal step, h the lattice spacing): a foot that can progress (a steppable touchdown
+    in range, within the bound, more than ``progress_m`` ahead) is not, nor one whose
+    nominal step is no more than ``progress_m``; the others are, and where one of them
+    can progress beyond the bound, its first swing must (its non-progressing candidates
+    are made inf in ``node``, in place). Returns (F,) relieved."""
     usable = np.isfinite(node) & (i0 >= d_lo[:, None]) & (i0 <= d_hi[:, None])
-    within = np.broadcast_to(i0 <= lead_cells, node.shape)
+    within = i0[None, :] <= lead_cells
     progress = ahead_m > progress_m + _EPS
     # A foot ahead of its nominal progression (nominal step ≤ progress) is waiting for
     # the trunk, not stuck: it keeps the bound.
     wanted = ahead_m[:, 0] - i0[0] * h > progress_m + _EPS
     relieved = wanted & ~(usable & within & progress).any(axis=1)
-    node[~relieved[:, None] & ~within] = np.inf
     must = relieved & (usable & progress).any(axis=1)
     node[must[:, None] & ~progress] = np.inf
     return relieved

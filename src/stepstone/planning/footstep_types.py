@@ -86,8 +86,8 @@ class FootstepPlannerConfig:
             course 7307). A foot whose first swing cannot progress within ``max_lead_m``
             (no steppable touchdown more than ``edge_progress_m`` ahead of its lift-off)
             while its nominal step is longer than that (a foot ahead of its nominal is
-            waiting for the trunk, not stuck) has that swing's bound raised to this, and
-            where it then admits a progressing touchdown, takes one. Allowed
+            waiting for the trunk, not stuck) has its bound raised to this for the plan,
+            and where its first swing can then progress, takes such a step. Allowed
             [max_lead_m, 2]; the stone trot sets 25 cm.
         edge_progress_m: the forward distance from its lift-off a first swing must reach
             not to count as standing at the edge, m. Allowed [0, 0.2]. Default 3 cm: a
@@ -198,8 +198,8 @@ class FootstepPlan:
             (False also for a leg blocked by unmapped ground beyond its ``known_swings``,
             which does not make the plan infeasible).
         foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
-        foot_edge_relief: (4,) per leg, its first swing stood at a gap's edge and had its
-            lead bound raised to ``edge_lead_m`` (:class:`FootstepPlannerConfig`).
+        foot_edge_relief: (4,) per leg, it stood at a gap's edge and had its lead bound
+            raised to ``edge_lead_m`` (:class:`FootstepPlannerConfig`).
         foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
             within its look-ahead (for a blocked leg: where the steppable terrain it can
             reach ends), m.

@@ -23,8 +23,13 @@ cycle the reference starts at the measured CoM position and the desired heading 
 
 (plus, with ``path_y_m``, a lateral velocity back to the course's centre line: the
 planner's foot lines are the course's, or follow the trunk from it, so the trunk is held
-near that line instead of drifting off sideways), with t the time since the selected
-gait's start (γ unwrapped by +Δ after its 8 phases) and c the trunk-frame CoM offset.
+near that line instead of drifting off sideways; and, with ``support_gain_per_s`` > 0 and
+the feet given to :meth:`~SteppedGaitReference.select`, a velocity along world x — the
+courses' direction — towards where γ puts the trunk over its feet, γ's feet at the step's
+start placed on the feet as they stand: re-anchored at the measured state, the
+reference alone never brings back a trunk that has fallen behind its feet), with t the
+time since the selected gait's start (γ unwrapped by +Δ after its 8 phases) and c the
+trunk-frame CoM offset.
 :meth:`hold` replaces the gait by a standing reference (zero velocity, level trunk at the
 gait's height) for the controlled stop.
 
@@ -118,6 +123,11 @@ class SteppedGaitReference:
         # The library's step-length correction (GaitLibrary.query's keep_steps); off by
         # default here: the stone trot crossed fewer courses with it (StoneTrotConfig).
         self.keep_step_lengths = False
+        # The pull of the trunk over its feet (module docstring): gain 1/s, limit m/s;
+        # off here, the stone trot sets it (StoneTrotConfig.support_gain_per_s).
+        self.support_gain_per_s = 0.0
+        self.max_support_speed_mps = 0.1
+        self._feet_anchor_x: float | None = None
 
     @property
     def step_period_s(self) -> float:
@@ -129,7 +139,12 @@ class SteppedGaitReference:
         return math.floor(tau_s / self._step_s + 1e-9)
 
     def select(
-        self, step: int, l0: FloatArray, l1: FloatArray, tau_s: float | None = None
+        self,
+        step: int,
+        l0: FloatArray,
+        l1: FloatArray,
+        tau_s: float | None = None,
+        feet_x_m: FloatArray | None = None,
     ) -> GaitParameters:
         """γ(l0, l1) for schedule step ``step`` (its first swing the pair the schedule
         swings then); the reference follows it from that step's start.
@@ -139,7 +154,10 @@ class SteppedGaitReference:
         differs from the old one's (γ(a, b) ends its first step at the speed its own
         second step b needs, γ(b, c) starts at the speed of a cycle of b and c: 0.3 m/s
         apart at a long crossing), and the difference is blended out linearly over
-        ``blend_s`` (its integral moves the reference positions with it)."""
+        ``blend_s`` (its integral moves the reference positions with it).
+
+        ``feet_x_m``: (4,) world x of the feet at the step's start (FR, FL, RR, RL), m:
+        where γ's feet stand then, for the support pull (module docstring)."""
         if step < 0:
             raise ConfigError(f"step={step!r} must be ≥ 0")
         first = FIRST_SWING_OF_STEP[step % 2]
@@ -151,6 +169,10 @@ class SteppedGaitReference:
         ).gait
         self._start_step = step
         self._hold_z = None
+        self._feet_anchor_x = None
+        if feet_x_m is not None:  # γ's feet at its start are where the feet stand now
+            gamma_feet_x = self.gait.footholds_m[0, :, 0]
+            self._feet_anchor_x = float(np.mean(feet_x_m) - np.mean(gamma_feet_x))
         self._blend_dv = np.zeros(3)
         if old is not None and tau_s is not None:
             self._blend_dv = old - self._gamma(tau_s)[1]
@@ -217,6 +239,13 @@ class SteppedGaitReference:
         if path_y_m is not None:
             lim = self.max_path_speed_mps
             corr[1] = np.clip(self.path_gain_per_s * (path_y_m - state.p_world[1]), -lim, lim)
+        if self._feet_anchor_x is not None and self.support_gain_per_s > 0.0:
+            # Where γ puts the trunk over its feet, on the feet as they stand (the
+            # re-anchoring at the measured state forgets a trunk that lags its feet).
+            want_x = p0[0] + self._feet_anchor_x + (Rz @ self._com_body)[0]
+            lim = self.max_support_speed_mps
+            err = want_x - float(state.p_world[0])
+            corr[0] = np.clip(self.support_gain_per_s * err, -lim, lim)
         out = []
         for k in range(n + 1):
             p, v, R, omega = self._gamma(tau_s + k * dt)

@@ -110,6 +110,7 @@ class StoneTrotController(TrotController):
         self.planner = FootstepPlanner(cfg.planner)
         self.stepped = SteppedGaitReference(library, self.schedule, self.reference.config)
         self.stepped.keep_step_lengths = cfg.keep_step_lengths
+        self.stepped.support_gain_per_s = cfg.support_gain_per_s
         self._offsets_x = touchdown_offsets_x(self.reference.gait)
 
     @property
@@ -206,7 +207,7 @@ class StoneTrotController(TrotController):
             )
             self.plans.append((tau_s, plan))
             if plan.feasible:
-                self.stepped.select(step, plan.l0, plan.l1, tau_s)
+                self.stepped.select(step, plan.l0, plan.l1, tau_s, feet_x_m=p_feet_world[:, 0])
                 feet = plan.footholds_by_leg()[:, 0, :]
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 return

@@ -77,6 +77,15 @@ class StoneTrotConfig:
     self_filter: the points of the robot's own legs in its depth images, dropped before
         they reach the map (:mod:`stepstone.perception.self_filter`; ``enabled=False``
         fuses them, as stepstone did before: the legs' points poison the stones' cells).
+    support_gain_per_s: how fast the MPC's reference pulls the trunk, along x, to where
+        the selected gait γ puts it over its feet (γ's feet at the step's start placed on
+        the feet as they stand), 1/s; the pull is at most 0.1 m/s. 0 for none. The
+        reference is re-anchored at the measured state every MPC cycle, so without the
+        pull a trunk that falls behind its feet stays behind: marking time before a gap
+        it stood ≈ 8 cm back (aligned 7401, both oracles: the front feet 0.22 m ahead of
+        it, the hind 0.11 m behind), its nominal steps stayed short, the crossing stayed
+        beyond the lead bound, and the robot marked time until the time limit; with the
+        pull at 1/s, 5 of 6 such timeouts crossed (in 12.6–13.4 s). Default 1/s.
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
@@ -156,6 +165,7 @@ class StoneTrotConfig:
     max_no_contact_s: float = 0.3
     keep_step_lengths: bool = False
     foot_line_follow: float = 1.0
+    support_gain_per_s: float = 1.0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -173,6 +183,7 @@ class StoneTrotConfig:
         check_range("max_no_contact_s", self.max_no_contact_s, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
+        check_range("support_gain_per_s", self.support_gain_per_s, 0.0, 20.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
             if not lo < hi:
