@@ -88,7 +88,7 @@ class FootstepPlannerConfig:
             while its nominal step is longer than that (a foot ahead of its nominal is
             waiting for the trunk, not stuck) has its bound raised to this for the plan,
             and where its first swing can then progress, takes such a step. Allowed
-            [max_lead_m, 2]; the stone trot sets 25 cm.
+            [max_lead_m, 2]; the stone trot leaves it off (:class:`StoneTrotConfig`).
         edge_progress_m: the forward distance from its lift-off a first swing must reach
             not to count as standing at the edge, m. Allowed [0, 0.2]. Default 3 cm: a
             foot at a mask's edge creeps a cell or two (measured: 1 cm steps while marking

@@ -207,7 +207,11 @@ class StoneTrotController(TrotController):
             )
             self.plans.append((tau_s, plan))
             if plan.feasible:
-                self.stepped.select(step, plan.l0, plan.l1, tau_s, feet_x_m=p_feet_world[:, 0])
+                # The support pull only while the swinging pair marks time (a pull at
+                # every step surged the crossings: hind feet swung short into gaps).
+                still = float(np.abs(plan.l0).max()) <= cfg.planner.edge_progress_m
+                feet_x = p_feet_world[:, 0] if still else None
+                self.stepped.select(step, plan.l0, plan.l1, tau_s, feet_x_m=feet_x)
                 feet = plan.footholds_by_leg()[:, 0, :]
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 return

@@ -35,7 +35,7 @@ def _stone_estimator() -> BaseEstimatorConfig:
 
 def _stone_planner() -> FootstepPlannerConfig:
     """The planner with the stone trot's band and lead bound (see ``planner`` below)."""
-    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15, edge_lead_m=0.25)
+    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15)
 
 
 @dataclass(frozen=True)
@@ -55,10 +55,11 @@ class StoneTrotConfig:
         0.17–0.3 m ahead of its nominal (out of the leg's reach, under the belly), the
         feet bunched 0.25–0.30 m apart front to hind instead of 0.37, and the trot fell
         sideways off its diagonals or swung a hind foot short into the next gap
-        (full-stack random seeds 7090, 7103). And ``edge_lead_m`` 25 cm: a foot standing
-        at a gap's near edge may cross up to that far ahead of its nominal (with the
-        lead bound alone all four feet marked time at their stones' edges for 30 s on
-        aligned 7307, both oracles; at 25 cm it crossed).
+        (full-stack random seeds 7090, 7103). The bound deadlocks at a gap's edge
+        (``FootstepPlannerConfig.edge_lead_m``: all four feet marked time at their
+        stones' edges for 30 s on aligned 7307, both oracles); the planner's edge relief
+        for it is off here: with it (25 cm) the both-oracle campaign on seeds 7400–7499
+        went worse (see ``support_gain_per_s``).
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
@@ -77,15 +78,19 @@ class StoneTrotConfig:
     self_filter: the points of the robot's own legs in its depth images, dropped before
         they reach the map (:mod:`stepstone.perception.self_filter`; ``enabled=False``
         fuses them, as stepstone did before: the legs' points poison the stones' cells).
-    support_gain_per_s: how fast the MPC's reference pulls the trunk, along x, to where
-        the selected gait γ puts it over its feet (γ's feet at the step's start placed on
-        the feet as they stand), 1/s; the pull is at most 0.1 m/s. 0 for none. The
-        reference is re-anchored at the measured state every MPC cycle, so without the
-        pull a trunk that falls behind its feet stays behind: marking time before a gap
-        it stood ≈ 8 cm back (aligned 7401, both oracles: the front feet 0.22 m ahead of
-        it, the hind 0.11 m behind), its nominal steps stayed short, the crossing stayed
-        beyond the lead bound, and the robot marked time until the time limit; with the
-        pull at 1/s, 5 of 6 such timeouts crossed (in 12.6–13.4 s). Default 1/s.
+    support_gain_per_s: while the swinging pair marks time (its steps at most the
+        planner's ``edge_progress_m``), how fast the MPC's reference pulls the trunk,
+        along x, to where the selected gait γ puts it over its feet (γ's feet at the
+        step's start placed on the feet as they stand), 1/s; the pull is at most
+        0.1 m/s. 0 (the default) for none. The reference is re-anchored at the measured
+        state every MPC cycle, so a trunk left behind its feet after a crossing stays
+        behind: marking time before the next gap it stood 8.5–13 cm further back than
+        γ's posture (aligned 7401, both oracles; 3–6 cm while walking), its nominal steps
+        stayed short, the crossing beyond the lead bound, until the time limit. Measured
+        (both oracles, ``gvmpc``, seeds 7400–7499, see the README): a pull at every step
+        (1/s) with the edge relief gave 78/85/90 (aligned/staggered/random) — it surged
+        the crossings and hind feet swung short into gaps; the pull while marking time
+        is the variant left to measure on the full stack.
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
@@ -165,7 +170,7 @@ class StoneTrotConfig:
     max_no_contact_s: float = 0.3
     keep_step_lengths: bool = False
     foot_line_follow: float = 1.0
-    support_gain_per_s: float = 1.0
+    support_gain_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self)
