@@ -197,6 +197,35 @@ def test_the_robot_carries_its_sensor_model_seeded_by_the_course() -> None:
     assert stone_world_config(ca, mine).sensor_noise == SensorNoiseConfig.noise_free()
 
 
+def test_the_support_pull_acts_only_while_the_swinging_pair_marks_time() -> None:
+    """Over a short walk with the pull on, the reference's feet anchor is set exactly at
+    the steps whose swinging pair steps at most edge_progress_m (and the gain reaches the
+    reference); a bad gain is refused."""
+    tc = TerrainConfig(kind="aligned", seed=11, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    cfg = StoneTrotConfig(state_source="oracle", map_source="oracle", support_gain_per_s=1.0)
+    terrain = make_terrain(tc)
+    ctrl = StoneTrotController(with_course(cfg, tc), terrain=terrain)
+    assert ctrl.stepped.support_gain_per_s == 1.0
+    anchored: list[bool] = []
+    select = ctrl.stepped.select
+
+    def spy(*args: object, **kwargs: object) -> object:
+        anchored.append(kwargs.get("feet_x_m") is not None)
+        return select(*args, **kwargs)  # type: ignore[arg-type]
+
+    ctrl.stepped.select = spy  # type: ignore[method-assign, assignment]
+    world = World(terrain, stone_world_config(cfg))
+    run_trial(world, ctrl, RunConfig(duration_s=3.0))
+    still = [
+        float(np.abs(plan.l0).max()) <= cfg.planner.edge_progress_m
+        for _, plan in ctrl.plans
+        if plan.feasible
+    ]
+    assert anchored == still and any(still) and not all(still)
+    with pytest.raises(ConfigError, match="support_gain_per_s"):
+        StoneTrotConfig(support_gain_per_s=-1.0)
+
+
 def test_bad_configurations_are_refused() -> None:
     with pytest.raises(ConfigError, match="state_source"):
         StoneTrotConfig(state_source="gps")

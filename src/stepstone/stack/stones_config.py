@@ -90,7 +90,8 @@ class StoneTrotConfig:
         (both oracles, ``gvmpc``, seeds 7400–7499, see the README): a pull at every step
         (1/s) with the edge relief gave 78/85/90 (aligned/staggered/random) — it surged
         the crossings and hind feet swung short into gaps; the pull while marking time
-        is the variant left to measure on the full stack.
+        (1/s) gave 97/96/99 against the default's 90/94/98, with no timeouts (12 by
+        default). Off by default until it is measured on the full stack.
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
