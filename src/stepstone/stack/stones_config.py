@@ -82,7 +82,7 @@ class StoneTrotConfig:
         planner's ``edge_progress_m``), how fast the MPC's reference pulls the trunk,
         along x, to where the selected gait γ puts it over its feet (γ's feet at the
         step's start placed on the feet as they stand), 1/s; the pull is at most
-        0.1 m/s. 0 (the default) for none. The reference is re-anchored at the measured
+        0.1 m/s. 0 for none. Default 1/s (session 11). The reference is re-anchored at the measured
         state every MPC cycle, so a trunk left behind its feet after a crossing stays
         behind: marking time before the next gap it stood 8.5–13 cm further back than
         γ's posture (aligned 7401, both oracles; 3–6 cm while walking), its nominal steps
@@ -90,8 +90,9 @@ class StoneTrotConfig:
         (both oracles, ``gvmpc``, seeds 7400–7499, see the README): a pull at every step
         (1/s) with the edge relief gave 78/85/90 (aligned/staggered/random) — it surged
         the crossings and hind feet swung short into gaps; the pull while marking time
-        (1/s) gave 97/96/99 against the default's 90/94/98, with no timeouts (12 by
-        default). Off by default until it is measured on the full stack.
+        (1/s) gave 97/96/99 against 90/94/98 without it, with no timeouts (12 without).
+        Full stack (seeds 7500–7539): 40/39/38 of 40 against 39/39/37 without, no
+        timeouts (2 without), mean crossing speed 0.196 against 0.181 m/s.
     margin_m: edge margin of the oracle map, m (the camera map's is its segmentation's).
     start_region_x_m: x-range of the start platform already shrunk by the margin, m: the
         prior for ground the camera never sees (:mod:`stepstone.stack.sensing`); None
@@ -171,7 +172,7 @@ class StoneTrotConfig:
     max_no_contact_s: float = 0.3
     keep_step_lengths: bool = False
     foot_line_follow: float = 1.0
-    support_gain_per_s: float = 0.0
+    support_gain_per_s: float = 1.0
 
     def __post_init__(self) -> None:
         check_fields(self)
