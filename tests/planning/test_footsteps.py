@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -250,6 +251,108 @@ def test_edge_lead_needs_a_lead_bound_and_is_at_least_it() -> None:
         FootstepPlannerConfig(max_lead_m=0.15, edge_lead_m=0.1)
     with pytest.raises(ConfigError, match="edge_progress_m"):
         FootstepPlannerConfig(edge_progress_m=-0.01)
+
+
+RELAXED: dict[str, Any] = {"blocked_lead_m": 0.3, "blocked_lag_m": 0.4}
+
+
+def test_a_foot_the_lag_bound_sends_across_too_long_a_gap_is_searched_again() -> None:
+    """Feet at x = 0, their stone steppable to 0.02 m, the next from 0.31 m (0.29 m from
+    the edge: crossable; 0.31 from the feet: not), nominal steps 0.23 m (the trunk's pace
+    ahead, as at a gap after marking time): the lag bound (0.2 m) makes the first swing
+    progress ≥ 0.03 m, so it must cross from where the feet stand — a stop, reported as
+    the lag bound's. Searched again with a 0.4 m lag bound the feet step to the edge
+    first and cross from there (both oracles, aligned 7433)."""
+    fmap = strips((-1.0, 0.02), (0.31, 3.0))
+    bound = FootstepPlannerConfig(max_lead_m=0.15)
+    plain = FootstepPlanner(bound).plan(FEET0, "FL+RR", 0.23, fmap)
+    assert not plain.feasible and plain.foot_blocked == ("gap",) * 4
+    assert "gap wider than the largest step 0.3 m" in plain.reason
+    assert "the lag bound, max_lag_m=0.2 m behind its nominal progression" in plain.reason
+    assert not plain.foot_replanned.any()
+    again = FootstepPlanner(replace(bound, **RELAXED)).plan(FEET0, "FL+RR", 0.23, fmap)
+    assert again.feasible and again.foot_replanned.all()
+    assert_planned_steppable(again, fmap, fmap)
+    x = again.footholds_by_leg()[:, :, 0]
+    assert np.all(x[:, 0] <= 0.02) and np.all(x[:, 1] >= 0.31), x
+
+
+def test_a_foot_whose_next_stone_lies_beyond_the_lead_bound_is_searched_again() -> None:
+    """Next stone from 0.28 m, nominal steps 0.1 m, lag bound 0.05 m (the first swing must
+    progress), lead bound 0.15 m (it may not land beyond 0.25 m): a stop, reported as the
+    lead bound's, not as a gap wider than the largest step; with a 0.3 m lead bound for
+    the second search the feet cross."""
+    fmap = strips((-1.0, 0.0), (0.28, 3.0))
+    bound = FootstepPlannerConfig(max_lead_m=0.15, max_lag_m=0.05)
+    plain = FootstepPlanner(bound).plan(FEET0, "FL+RR", 0.1, fmap)
+    assert not plain.feasible
+    assert "its reach ends at the lead bound, max_lead_m=0.15 m" in plain.reason
+    assert "wider than the largest step" not in plain.reason
+    again = FootstepPlanner(replace(bound, blocked_lead_m=0.3)).plan(FEET0, "FL+RR", 0.1, fmap)
+    assert again.feasible and again.foot_replanned.all()
+    np.testing.assert_allclose(again.step_lengths_m[0], 0.28, atol=RES)
+
+
+def test_only_the_feet_that_stopped_are_searched_again() -> None:
+    """Front feet on one long stone, hind feet before the lead-bound gap of the test above:
+    the fronts keep their plan to the bit, the hinds cross."""
+    front = strips((-1.0, 3.0))
+    hind = strips((-1.0, 0.0), (0.28, 3.0))
+    bound = FootstepPlannerConfig(max_lead_m=0.15, max_lag_m=0.05)
+    plain = FootstepPlanner(bound).plan(FEET0, "FL+RR", 0.1, front, hind)
+    again = FootstepPlanner(replace(bound, blocked_lead_m=0.3)).plan(
+        FEET0, "FL+RR", 0.1, front, hind
+    )
+    assert not plain.feasible and again.feasible
+    np.testing.assert_array_equal(again.foot_replanned, [False, False, True, True])
+    by_leg = again.footholds_by_leg(), plain.footholds_by_leg()
+    np.testing.assert_array_equal(by_leg[0][:2], by_leg[1][:2])
+    assert np.all(by_leg[0][2:, 0, 0] >= 0.28)
+
+
+def test_a_plan_that_goes_ahead_is_the_same_with_the_second_search() -> None:
+    """Random maps: wherever the plan with the bounds is feasible, the planner with the
+    relaxed second search returns it unchanged (the second search runs only for stops)."""
+    rng = np.random.default_rng(11)
+    bound = FootstepPlannerConfig(max_lead_m=0.1, max_lag_m=0.05)  # tight: some stop
+    plain, relaxed = FootstepPlanner(bound), FootstepPlanner(replace(bound, **RELAXED))
+    feasible = rescued = 0
+    for _ in range(40):
+        fmap = random_map(rng)
+        nominal = rng.uniform(0.0, 0.25, size=(bound.n_steps, 2))
+        a = plain.plan(FEET0, "FR+RL", nominal, fmap)
+        b = relaxed.plan(FEET0, "FR+RL", nominal, fmap)
+        if a.feasible:
+            feasible += 1
+            np.testing.assert_array_equal(a.targets_world, b.targets_world)
+            np.testing.assert_array_equal(a.step_lengths_m, b.step_lengths_m)
+            assert a.cost == b.cost and not b.foot_replanned.any()
+        else:
+            assert b.foot_replanned.any()
+            rescued += b.feasible
+    assert 5 <= feasible < 40 and rescued > 0, (feasible, rescued)
+
+
+def test_a_gap_wider_than_the_largest_step_still_stops_after_the_second_search() -> None:
+    """The relaxed lag bound lets a foot wait longer before it counts as blocked: nominal
+    steps of 0.15 m (0.45 m over the look-ahead, less the 0.4 m bound) are then met by a
+    step to the edge; at 0.2 m they are not, and the gap is a stop."""
+    fmap = strips((-1.0, 0.05), (0.40, 3.0))
+    cfg = FootstepPlannerConfig(step_range_m=(-0.2, 0.2), max_lead_m=0.15, **RELAXED)
+    assert FootstepPlanner(cfg).plan(FEET0, "FL+RR", 0.15, fmap).feasible
+    plan = FootstepPlanner(cfg).plan(FEET0, "FL+RR", 0.2, fmap)
+    assert not plan.feasible and plan.foot_replanned.all()
+    assert "gap wider than the largest step 0.2 m" in plan.reason
+    assert_planned_steppable(plan, fmap, fmap)
+
+
+def test_the_second_search_bounds_are_checked() -> None:
+    with pytest.raises(ConfigError, match="blocked_lead_m"):
+        FootstepPlannerConfig(blocked_lead_m=0.3)  # no lead bound to relax
+    with pytest.raises(ConfigError, match="blocked_lead_m"):
+        FootstepPlannerConfig(max_lead_m=0.15, blocked_lead_m=0.1)
+    with pytest.raises(ConfigError, match="blocked_lag_m"):
+        FootstepPlannerConfig(blocked_lag_m=0.1)  # below max_lag_m = 0.2
 
 
 # ---------------------------------------------------------------- infeasibility

@@ -93,6 +93,20 @@ class FootstepPlannerConfig:
             not to count as standing at the edge, m. Allowed [0, 0.2]. Default 3 cm: a
             foot at a mask's edge creeps a cell or two (measured: 1 cm steps while marking
             time).
+        blocked_lead_m, blocked_lag_m: the lead and lag bounds a plan that would stop is
+            searched again with, m; None (the defaults here) for the bound unchanged, both
+            None for no second search. A plan that would stop (some foot blocked within
+            its first ``known_swings`` swings) is searched once more with these bounds, and
+            the feet that stopped take that search's answer (the others keep theirs: the
+            feet are independent). Only a plan that would have stopped changes. The bounds
+            keep feet from crossing early (lead) and detect a gap wider than the largest
+            step in time (lag), but a stop ends the walk, and feet stopped that had a way
+            on: a hind foot 1–3 cm behind its stone's steppable end, its nominal step long
+            enough that the lag bound made it cross from there, 1 cm beyond its largest
+            step, when a short step to the edge first would have let it cross (both
+            oracles, aligned 7433, 7443: "a gap wider than the largest step" at gaps of
+            0.177 m); a foot whose next stone lay beyond the lead bound. Allowed
+            [max_lead_m, 2] (needs a lead bound) and [max_lag_m, 2].
     """
 
     step_range_m: tuple[float, float] = DEFAULT_STEP_RANGE_M
@@ -107,6 +121,8 @@ class FootstepPlannerConfig:
     max_lead_m: float | None = None
     edge_lead_m: float | None = None
     edge_progress_m: float = 0.03
+    blocked_lead_m: float | None = None
+    blocked_lag_m: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -149,6 +165,16 @@ class FootstepPlannerConfig:
                 )
             check_range("edge_lead_m", self.edge_lead_m, self.max_lead_m, 2.0)
         check_range("edge_progress_m", self.edge_progress_m, 0.0, 0.2)
+        if self.blocked_lead_m is not None:
+            if self.max_lead_m is None:
+                raise ConfigError(
+                    f"blocked_lead_m={self.blocked_lead_m!r} raises the lead bound max_lead_m "
+                    "for a blocked foot, and there is none: set max_lead_m, or "
+                    "blocked_lead_m=None"
+                )
+            check_range("blocked_lead_m", self.blocked_lead_m, self.max_lead_m, 2.0)
+        if self.blocked_lag_m is not None:
+            check_range("blocked_lag_m", self.blocked_lag_m, self.max_lag_m, 2.0)
         if (hi - lo) / self.resolution_m > _MAX_CANDIDATES:
             raise ConfigError(
                 f"resolution_m={self.resolution_m!r} gives more than {_MAX_CANDIDATES} step "
@@ -200,6 +226,9 @@ class FootstepPlan:
         foot_blocked: per leg "" or why it is blocked: "gap", "unknown" or "range".
         foot_edge_relief: (4,) per leg, it stood at a gap's edge and had its lead bound
             raised to ``edge_lead_m`` (:class:`FootstepPlannerConfig`).
+        foot_replanned: (4,) per leg, it would have stopped the plan and was searched again
+            with the bounds ``blocked_lead_m``, ``blocked_lag_m``
+            (:class:`FootstepPlannerConfig`).
         foot_frontier_x_m: (4,) per leg the farthest x it reaches on steppable footholds
             within its look-ahead (for a blocked leg: where the steppable terrain it can
             reach ends), m.
@@ -219,6 +248,7 @@ class FootstepPlan:
     foot_feasible: BoolArray
     foot_blocked: tuple[str, ...]
     foot_edge_relief: BoolArray
+    foot_replanned: BoolArray
     foot_frontier_x_m: FloatArray
     feasible: bool
     reason: str

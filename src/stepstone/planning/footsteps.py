@@ -34,7 +34,9 @@ seen (``"unknown"``: cells of unknown height or off the map), or nominal steps l
 the range allows (``"range"``; with a lead bound also nominal steps shorter than it
 allows, so that even the shortest steps run more than ``max_lead_m`` ahead; a foot
 standing at a gap's near edge has its first swing's lead bound raised to
-``edge_lead_m``, or it would mark time there at every replan). Then
+``edge_lead_m``, or it would mark time there at every replan). A plan that would stop
+is searched once more with the lag and lead bounds relaxed (``blocked_lag_m``,
+``blocked_lead_m``; off by default), and the feet that stopped take that answer. Then
 ``feasible`` is False and ``reason`` says which foot, where and why: the closed loop
 should make a controlled stop, never a blind step — except for unseen ground beyond a
 foot's first ``known_swings`` swings: those land on mapped stones, and what lies beyond
@@ -65,6 +67,7 @@ this project's 2-core machine when it is quiet, 1.5–2.5 ms of CPU under its us
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -100,6 +103,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
@@ -140,6 +144,31 @@ def _as_nominal(nominal: ArrayLike, n_steps: int) -> FloatArray:
     return np.array(a)
 
 
+def _take(r: FeetSearch, other: FeetSearch, feet: BoolArray) -> FeetSearch:
+    """``r`` with the answers of ``feet`` (F,) taken from ``other``."""
+
+    def arr(a: NDArray[Any], b: NDArray[Any]) -> NDArray[Any]:
+        out = np.array(a)
+        out[feet] = b[feet]
+        return out
+
+    def tup(a: tuple[Any, ...], b: tuple[Any, ...]) -> tuple[Any, ...]:
+        return tuple(bi if f else ai for ai, bi, f in zip(a, b, feet, strict=True))
+
+    return FeetSearch(
+        xy_world=arr(r.xy_world, other.xy_world),
+        step_m=arr(r.step_m, other.step_m),
+        lateral_m=arr(r.lateral_m, other.lateral_m),
+        planned=arr(r.planned, other.planned),
+        cost=arr(r.cost, other.cost),
+        blocked=tup(r.blocked, other.blocked),
+        frontier_x_m=arr(r.frontier_x_m, other.frontier_x_m),
+        window_x_m=tup(r.window_x_m, other.window_x_m),
+        unknown_fraction=tup(r.unknown_fraction, other.unknown_fraction),
+        edge_relief=arr(r.edge_relief, other.edge_relief),
+    )
+
+
 def _pattern(
     first_swing: str, n_steps: int
 ) -> tuple[tuple[tuple[int, int], ...], IntArray, IntArray]:
@@ -172,6 +201,16 @@ class FootstepPlanner:
             edge_lead_m=cfg.edge_lead_m,
             edge_progress_m=cfg.edge_progress_m,
         )
+        # The search a plan that would stop is tried again with (no edge relief there:
+        # the raised bounds already cover a foot at a gap's edge).
+        self._blocked_spec = None
+        if cfg.blocked_lead_m is not None or cfg.blocked_lag_m is not None:
+            self._blocked_spec = replace(
+                self._spec,
+                max_lead_m=cfg.max_lead_m if cfg.blocked_lead_m is None else cfg.blocked_lead_m,
+                max_lag_m=cfg.max_lag_m if cfg.blocked_lag_m is None else cfg.blocked_lag_m,
+                edge_lead_m=None,
+            )
         self._pattern = {swing: _pattern(swing, cfg.n_steps) for swing in FIRST_SWINGS}
 
     def with_config(self, **changes: Any) -> FootstepPlanner:
@@ -227,9 +266,17 @@ class FootstepPlanner:
                 )
         swing_legs, ks_leg, sides = self._pattern[first_swing]
         leg_nominal = nominal[ks_leg, sides[:, None]]  # (4, swings): each leg's nominal steps
-        r = search_feet(
-            self._spec, (front_map, front_map, hind, hind), feet, lines, sides, leg_nominal
-        )
+        maps = (front_map, front_map, hind, hind)
+        r = search_feet(self._spec, maps, feet, lines, sides, leg_nominal)
+        stops = self._stops(r)
+        raised = np.zeros(4, dtype=np.bool_)
+        if any(stops) and self._blocked_spec is not None:
+            # Searched again with the relaxed bounds: the feet that stopped take that
+            # search's answer (the feet are independent), the others keep theirs.
+            raised = np.array(stops)
+            again = search_feet(self._blocked_spec, maps, feet, lines, sides, leg_nominal)
+            r = _take(r, again, raised)
+            stops = self._stops(r)
         targets = np.empty((n_steps, 2, 2))
         steps = np.empty((n_steps, 2))
         lateral = np.empty((n_steps, 2))
@@ -239,14 +286,8 @@ class FootstepPlanner:
         steps[rows, cols] = r.step_m
         lateral[rows, cols] = r.lateral_m
         planned[rows, cols] = r.planned
-        assert all(code in BLOCK_CODES for code in r.blocked)
-        known = self.config.known_swings
-        stops = [
-            bool(code) and (code != "unknown" or int(r.planned[leg].sum()) < known)
-            for leg, code in enumerate(r.blocked)
-        ]
         reasons = [
-            self._reason(leg, r, feet[leg], rows[leg], leg_nominal[leg])
+            self._reason(leg, r, feet[leg], rows[leg], leg_nominal[leg], bool(raised[leg]))
             for leg in range(4)
             if stops[leg]
         ]
@@ -261,30 +302,58 @@ class FootstepPlanner:
             foot_feasible=_frozen(np.array([not code for code in r.blocked])),
             foot_blocked=r.blocked,
             foot_edge_relief=_frozen(r.edge_relief.copy()),
+            foot_replanned=_frozen(raised),
             foot_frontier_x_m=_frozen(r.frontier_x_m),
             feasible=not reasons,
             reason=" ".join(reasons),
             cost=float(r.cost.sum()),
         )
 
+    def _stops(self, r: FeetSearch) -> list[bool]:
+        """Per leg, whether its block stops the plan: a gap or the step range anywhere,
+        unmapped ground within its first ``known_swings`` swings."""
+        assert all(code in BLOCK_CODES for code in r.blocked)
+        known = self.config.known_swings
+        return [
+            bool(code) and (code != "unknown" or int(r.planned[leg].sum()) < known)
+            for leg, code in enumerate(r.blocked)
+        ]
+
     def _reason(
-        self, leg: int, r: FeetSearch, xy0: FloatArray, ks: IntArray, nominal_m: FloatArray
+        self,
+        leg: int,
+        r: FeetSearch,
+        xy0: FloatArray,
+        ks: IntArray,
+        nominal_m: FloatArray,
+        raised: bool,
     ) -> str:
-        """One sentence on why a leg is blocked (``nominal_m``: its nominal steps, m)."""
+        """One sentence on why a leg is blocked (``nominal_m``: its nominal steps, m;
+        ``raised``: it was searched again with the bounds ``blocked_lead_m``,
+        ``blocked_lag_m``)."""
         cfg = self.config
         j = int(r.planned[leg].sum())
         where = f"at its swing {j + 1} of {len(ks)} (trot step {ks[j]})"
         head = f"{LEG_NAMES[leg]} (lift-off x={xy0[0]:.3f} m) is blocked {where}:"
         lo, hi = cfg.step_range_m
+        lead_name, lead = "max_lead_m", cfg.max_lead_m
+        lag_name, lag = "max_lag_m", cfg.max_lag_m
+        if raised:
+            if cfg.blocked_lead_m is not None:
+                lead_name, lead = "blocked_lead_m", cfg.blocked_lead_m
+            if cfg.blocked_lag_m is not None:
+                lag_name, lag = "blocked_lag_m", cfg.blocked_lag_m
+        elif bool(r.edge_relief[leg]):
+            lead_name, lead = "edge_lead_m", cfg.edge_lead_m
         if r.blocked[leg] == "range":
-            if cfg.max_lead_m is not None and float(nominal_m.min()) < lo:
+            if lead is not None and float(nominal_m.min()) < lo:
                 return (
-                    f"{head} even steps of {lo:g} m run more than max_lead_m="
-                    f"{cfg.max_lead_m:g} m ahead of the nominal steps (nominal steps down to "
+                    f"{head} even steps of {lo:g} m run more than {lead_name}="
+                    f"{lead:g} m ahead of the nominal steps (nominal steps down to "
                     f"{float(nominal_m.min()):.3f} m, shorter than the step range allows)."
                 )
             return (
-                f"{head} even steps of {hi:g} m fall more than max_lag_m={cfg.max_lag_m:g} m "
+                f"{head} even steps of {hi:g} m fall more than {lag_name}={lag:g} m "
                 "behind the nominal steps (the nominal outruns the step range)."
             )
         window = r.window_x_m[leg]
@@ -298,9 +367,30 @@ class FootstepPlanner:
                 "are not known to the map (unseen, occluded or off the map): stop, do not "
                 "step blind."
             )
-        return (
+        head = (
             f"{head} no steppable foothold at x {w0:.3f}–{w1:.3f} m ({band}) and the "
-            f"steppable terrain it reaches ends at x={r.frontier_x_m[leg]:.3f} m: a gap wider "
-            f"than the largest step {hi:g} m (step range [{lo:g}, {hi:g}] m, "
-            f"max_lag_m={cfg.max_lag_m:g} m)."
+            f"steppable terrain it reaches ends at x={r.frontier_x_m[leg]:.3f} m:"
+        )
+        # The lattice's last points within the bounds, as searched (cells of h from the
+        # nominal progression): which bound ended the window, if any.
+        h = cfg.resolution_m
+        progression = float(xy0[0] + nominal_m[: j + 1].sum())
+        lag_start = progression - math.floor(lag / h + 1e-9) * h
+        tail = (
+            f"; the lag bound, {lag_name}={lag:g} m behind its nominal progression, keeps it "
+            f"from a shorter step (x ≥ {lag_start:.3f} m)."
+            if w0 <= lag_start + 1e-6 and lag_start > float(xy0[0]) + lo + 1e-6
+            else "."
+        )
+        if lead is not None:
+            lead_end = progression + math.floor(lead / h + 1e-9) * h
+            if w1 >= lead_end - 1e-6:  # its reach ended at the lead bound
+                return (
+                    f"{head} its reach ends at the lead bound, {lead_name}={lead:g} m ahead of "
+                    f"its nominal progression (x={lead_end:.3f} m), before a step of {hi:g} m "
+                    f"would{tail}"
+                )
+        return (
+            f"{head} a gap wider than the largest step {hi:g} m (step range [{lo:g}, {hi:g}] "
+            f"m){tail}"
         )

@@ -34,8 +34,11 @@ def _stone_estimator() -> BaseEstimatorConfig:
 
 
 def _stone_planner() -> FootstepPlannerConfig:
-    """The planner with the stone trot's band and lead bound (see ``planner`` below)."""
-    return FootstepPlannerConfig(lateral_limit_m=0.12, max_lead_m=0.15)
+    """The planner with the stone trot's band, lead bound and second search (see
+    ``planner`` below)."""
+    return FootstepPlannerConfig(
+        lateral_limit_m=0.12, max_lead_m=0.15, blocked_lead_m=0.3, blocked_lag_m=0.4
+    )
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ class StoneTrotConfig:
         forward, the paper's; its ``reference`` must be "library": the schedule is the
         library gait's at the commanded speed).
     planner: the footstep planner (``step_range_m`` must lie inside the library's grid).
-        Two fields differ from the planner's own defaults, for the trunk-following foot
+        Four fields differ from the planner's own defaults, for the trunk-following foot
         lines (``foot_line_follow``): ``lateral_limit_m`` 12 cm (the lines move with the
         trunk, so the band also spans its sideways offset from the course's centre line;
         at 9 cm hind feet stopped before stones off their lines, 3 of 12 hard seeds), and
@@ -59,7 +62,12 @@ class StoneTrotConfig:
         (``FootstepPlannerConfig.edge_lead_m``: all four feet marked time at their
         stones' edges for 30 s on aligned 7307, both oracles); the planner's edge relief
         for it is off here: with it (25 cm) the both-oracle campaign on seeds 7400–7499
-        went worse (see ``support_gain_per_s``).
+        went worse (see ``support_gain_per_s``). A plan that would stop is searched
+        again with the bounds relaxed (``blocked_lead_m`` 0.3, ``blocked_lag_m`` 0.4 m:
+        the largest step, twice the lag bound): of the 7 both-oracle stops on seeds
+        7400–7499 (a foot the lag bound made progress 1–3 cm on its first swing, with no
+        steppable foothold between there and its largest step), 6 then crossed and 1
+        stepped into a gap. Only trials that stopped change.
     state_source: "estimator" (the InEKF on the sensors) or "oracle" (ground truth).
     map_source: "camera" (depth images → elevation map) or "oracle" (true mask).
     estimator: the InEKF's settings. camera: the depth camera the robot carries (the run
