@@ -118,6 +118,13 @@ class StoneTrotController(TrotController):
         """Whether the controlled stop holds all four feet down (hook: see above)."""
         return self.stepped.holding
 
+    @property
+    def base(self) -> BaseState | None:
+        """The base state of the last control step, in the state source's frame (the
+        estimator's, or the world's with the state oracle): the frame of the map and the
+        footholds."""
+        return self._base
+
     # --- state and map -----------------------------------------------------------------
     def reset(self, readings: SensorReadings) -> None:
         self._base = self.state_source.reset(readings)
