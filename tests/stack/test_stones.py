@@ -237,6 +237,28 @@ def test_bad_configurations_are_refused() -> None:
         StoneTrotController(StoneTrotConfig(map_source="oracle"))
 
 
+@pytest.mark.slow
+def test_a_plan_that_would_stop_is_searched_again_and_the_robot_walks_on() -> None:
+    """Aligned course 7433, both oracles: at 6.4 s RL stands 1–3 cm behind its stone's
+    steppable end and the lag bound sends it across from there, a centimetre beyond its
+    largest step: without the second search the robot stops; with it (the default) that
+    plan's stopped foot is replanned, steps to the edge, and the robot walks on past the
+    place where it stopped (the map → planner → controller seam)."""
+    tc = TerrainConfig(kind="aligned", seed=7433)
+    cfg = StoneTrotConfig(state_source="oracle", map_source="oracle", stop_hold_s=0.5)
+    off = replace(cfg, planner=replace(cfg.planner, blocked_lag_m=None, blocked_lead_m=None))
+    _, _, result = _trial(tc, off, 8.0)
+    assert result.outcome.kind is OutcomeKind.STOPPED, result.outcome
+    assert "the lag bound, max_lag_m=0.2 m" in result.outcome.reason
+    x_stop = result.outcome.distance_m
+    _, ctrl, result = _trial(tc, cfg, 8.0)
+    assert result.outcome.kind is OutcomeKind.TIMEOUT, result.outcome  # walking at 8 s
+    replanned = [plan for _, plan in ctrl.plans if plan.foot_replanned.any()]
+    assert replanned and all(plan.feasible for plan in replanned)
+    assert result.outcome.distance_m > x_stop + 0.3
+    assert "gap" not in {f.surface for f in result.outcome.footsteps}
+
+
 def test_a_gap_wider_than_the_largest_step_ends_stopped_not_in_the_gap() -> None:
     """Gaps of 21-24 cm need swings of 0.31-0.34 m with the 5 cm margin; the shipped
     library's longest is 0.3 m: the robot stops on the start platform and stands."""
