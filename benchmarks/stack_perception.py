@@ -27,7 +27,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import math  # noqa: E402
+import sys  # noqa: E402
 from collections import defaultdict  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -35,22 +37,17 @@ from stepstone.geometry.rotations import yaw_of  # noqa: E402
 from stepstone.perception.bands import BANDS_M, band_scores  # noqa: E402
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
 from stepstone.sim.world import World  # noqa: E402
-from stepstone.stack.registry import controller_entry  # noqa: E402
 from stepstone.stack.stones import StoneTrotController  # noqa: E402
-from stepstone.stack.stones_config import stone_world_config, with_course  # noqa: E402
-from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from stack_profile import stone_trial  # noqa: E402
 
 CORRIDOR_M = 0.25  # lateral half-width of the scored region, m (where the feet step)
 
 
 def _trial(controller: str, kind: str, seed: int, duration_s: float) -> dict[str, object]:
     """One full-stack trial; the band scores of every plan's map and the estimate's error."""
-    entry = controller_entry(controller)
-    tc = TerrainConfig(kind=kind, seed=seed)
-    config = with_course(entry.default_config, tc)
-    terrain = make_terrain(tc)
-    world = World(terrain, stone_world_config(config))
-    ctrl = entry.make(config, terrain)
+    terrain, world, ctrl = stone_trial(controller, kind, seed)
     if not isinstance(ctrl, StoneTrotController):
         raise SystemExit(f"{controller} is not a stone trot with a footstep planner")
     rng = np.random.default_rng(seed)

@@ -22,6 +22,7 @@ import cProfile  # noqa: E402
 import pstats  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 from stepstone.control.gvmpc import Gvmpc  # noqa: E402
 from stepstone.planning.footsteps import FootstepPlanner  # noqa: E402
@@ -32,7 +33,7 @@ from stepstone.sim.world import World  # noqa: E402
 from stepstone.stack.registry import controller_entry  # noqa: E402
 from stepstone.stack.sensing import CameraFootholds, EstimatedState  # noqa: E402
 from stepstone.stack.stones_config import stone_world_config, with_course  # noqa: E402
-from stepstone.terrain import TerrainConfig, make_terrain  # noqa: E402
+from stepstone.terrain import Terrain, TerrainConfig, make_terrain  # noqa: E402
 
 #: stage → its entry point (cumulative time counted): a function (matched by its code
 #: object's file, first line and name, so edits elsewhere in a file do not break it) or
@@ -56,13 +57,18 @@ def _key(entry: Callable[..., object] | str) -> tuple[str, int, str]:
     return (code.co_filename, code.co_firstlineno, code.co_name)
 
 
-def trial(controller: str, terrain_kind: str, seed: int, duration_s: float) -> TrialResult:
+def stone_trial(controller: str, terrain_kind: str, seed: int) -> tuple[Terrain, World, Any]:
+    """The course, world and controller of one full-stack stone trial, as campaigns make
+    them (the controller's defaults, seeded by the course)."""
     entry = controller_entry(controller)
     tc = TerrainConfig(kind=terrain_kind, seed=seed)
     config = with_course(entry.default_config, tc)
     terrain = make_terrain(tc)
-    world = World(terrain, stone_world_config(config))
-    ctrl = entry.make(config, terrain)
+    return terrain, World(terrain, stone_world_config(config)), entry.make(config, terrain)
+
+
+def trial(controller: str, terrain_kind: str, seed: int, duration_s: float) -> TrialResult:
+    _, world, ctrl = stone_trial(controller, terrain_kind, seed)
     try:
         return run_trial(world, ctrl, RunConfig(duration_s=duration_s, record=False))
     finally:
