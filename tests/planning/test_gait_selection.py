@@ -62,6 +62,15 @@ def test_the_reference_follows_the_gait_from_the_step_start(library: GaitLibrary
     g0, g1 = ref._gamma(start)[0], ref._gamma(start + 10 * ref.config.dt_s)[0]
     assert moved == pytest.approx(g1[0] - g0[0], abs=1e-12)
     assert moved > 0.1  # 0.5 s of a 0.28 m/s trot
+    # The states are built without checks (trusted_state): they must still be what a
+    # checked RigidBodyState is, read-only arrays of the right shapes, none shared.
+    for state in traj:
+        checked = RigidBodyState(state.p_world, state.v_world, state.R_world_body, state.omega_body)
+        for name in ("p_world", "v_world", "R_world_body", "omega_body"):
+            arr = getattr(state, name)
+            assert arr.shape == getattr(checked, name).shape and arr.dtype == np.float64
+            assert not arr.flags.writeable
+    assert not np.shares_memory(traj[0].p_world, traj[1].p_world)
 
 
 def test_the_support_correction_pulls_a_lagging_trunk_over_its_feet(

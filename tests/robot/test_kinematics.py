@@ -89,3 +89,20 @@ def test_gravity_torques_are_the_gradient_of_the_potential(kin: LegKinematics, s
     # Level trunk, nominal stance: the hip (abduction) torques are small, thigh/calf not.
     level = kin.gravity_torques(a1.NOMINAL_JOINT_ANGLES_RAD, np.eye(3)).reshape(4, 3)
     assert np.abs(level[:, 1:]).max() > 0.1
+
+
+def test_the_pose_cache_answers_only_the_same_angles() -> None:
+    """The controllers ask several times per reading; a cached pose must never answer
+    other angles (a changed array in place, a near copy), and a failed call keeps none."""
+    kin, fresh = LegKinematics(), LegKinematics()
+    q = a1.NOMINAL_JOINT_ANGLES_RAD.copy()
+    first = kin.foot_positions_body(q)
+    np.testing.assert_array_equal(kin.foot_positions_body(q.copy()), first)
+    q[4] += 1e-9  # changed in place: the same array object, other angles
+    np.testing.assert_array_equal(kin.foot_positions_body(q), fresh.foot_positions_body(q))
+    assert not np.array_equal(kin.foot_positions_body(q), first)
+    bad = q.copy()
+    bad[0] = np.nan
+    with pytest.raises(StepstoneError, match="q_joints"):
+        kin.foot_jacobians_body(bad)
+    np.testing.assert_array_equal(kin.foot_jacobians_body(q), fresh.foot_jacobians_body(q))

@@ -45,6 +45,10 @@ class Layout:
         self.feet_diagonal = np.arange(NAV, nn)  # the feet's diagonal entries of P
         self.ht = np.ascontiguousarray(h.T)
         self.kin_noise = np.eye(3 * k) * cfg.kinematic_noise_std_m**2
+        # (row, column) of every entry of the k diagonal 3x3 blocks of S, block by block
+        # in row-major order: S[blocks] += noise.ravel() adds all k noise blocks at once.
+        blk, row, col = np.meshgrid(np.arange(k), np.arange(3), np.arange(3), indexing="ij")
+        self.blocks = ((3 * blk + row).ravel(), (3 * blk + col).ravel())
         self.rhs = np.zeros((3 * k, n + 1))  # [H P | z], multiplied by L^-1
         self.lift = np.zeros((6, 5 + k))  # [[X], [0 | Δ]] for exp(δ) X
         self._dt = -1.0

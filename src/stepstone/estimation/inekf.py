@@ -38,6 +38,8 @@ keep BLAS single-threaded (``OPENBLAS_NUM_THREADS=1``): threads only slow tiny m
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dpotrf, dtrtri
@@ -143,7 +145,9 @@ class InvariantEKF:
         # a state gone non-finite, is made once on the copies.
         x = self._X[:, :5].copy()
         cov = self._P[:_NAV, :_NAV].copy()
-        if not (np.isfinite(x).all() and np.isfinite(cov).all()):
+        # (a sum is finite iff every entry is, short of an overflow, which only a state
+        # already far off — entries near 1e308 — could reach: then the error is right too)
+        if not math.isfinite(float(x.sum()) + float(cov.sum())):
             raise SensorError(
                 "the filter's state is no longer finite (NaN or inf in its pose, velocity or "
                 "covariance): its inputs or noise settings made it diverge"
@@ -249,8 +253,7 @@ class InvariantEKF:
             s_mat = lay.h @ pht + lay.kin_noise
         else:
             s_mat = lay.h @ pht
-            for j in range(lay.k):
-                s_mat[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] += blocks[j]
+            s_mat[lay.blocks] += blocks.ravel()
         # S = L L^T; W = L^-1 H P, u = L^-1 z: then K z = W^T u and P+ = P - W^T W.
         # (L^-1 by dtrtri and a matmul: LAPACK's triangular solve goes multi-threaded even
         # at this size and can take 100x longer on a busy machine.)

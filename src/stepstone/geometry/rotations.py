@@ -121,23 +121,24 @@ def quat_wxyz_from_matrix(R: npt.ArrayLike) -> FloatArray:
     """Unit quaternion (w, x, y, z) with w ≥ 0 of a (3, 3) rotation matrix (Shepperd's
     method: the largest of |w|, |x|, |y|, |z| is taken from the diagonal, the rest from
     the off-diagonal sums and differences, so it is accurate for every rotation)."""
-    m = np.asarray(R, dtype=np.float64)
-    trace = float(m[0, 0] + m[1, 1] + m[2, 2])
-    diag = (m[0, 0], m[1, 1], m[2, 2])
-    i = int(np.argmax(diag))
+    # Python floats: the same IEEE arithmetic as numpy scalars, without their overhead.
+    m = np.asarray(R, dtype=np.float64).tolist()
+    trace = m[0][0] + m[1][1] + m[2][2]
+    diag = (m[0][0], m[1][1], m[2][2])
+    i = max(range(3), key=diag.__getitem__)  # the first largest, as np.argmax
     if trace >= diag[i]:
         w = 0.5 * math.sqrt(max(0.0, 1.0 + trace))
-        q = [w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w),
-             (m[1, 0] - m[0, 1]) / (4 * w)]  # fmt: skip
+        q = [w, (m[2][1] - m[1][2]) / (4 * w), (m[0][2] - m[2][0]) / (4 * w),
+             (m[1][0] - m[0][1]) / (4 * w)]  # fmt: skip
     else:
         j, k = (i + 1) % 3, (i + 2) % 3
-        v = 0.5 * math.sqrt(max(0.0, 1.0 + m[i, i] - m[j, j] - m[k, k]))
+        v = 0.5 * math.sqrt(max(0.0, 1.0 + m[i][i] - m[j][j] - m[k][k]))
         q = [0.0, 0.0, 0.0, 0.0]
-        q[0] = (m[k, j] - m[j, k]) / (4 * v)
+        q[0] = (m[k][j] - m[j][k]) / (4 * v)
         q[1 + i], q[1 + j], q[1 + k] = (
             v,
-            (m[j, i] + m[i, j]) / (4 * v),
-            (m[k, i] + m[i, k]) / (4 * v),
+            (m[j][i] + m[i][j]) / (4 * v),
+            (m[k][i] + m[i][k]) / (4 * v),
         )
     out = np.array(q, dtype=np.float64)
     return -out if out[0] < 0.0 else out

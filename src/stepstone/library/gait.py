@@ -25,6 +25,7 @@ have FR + RL in DS0; :func:`mirror_gait` swaps it).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from math import comb
 from typing import NamedTuple
 
@@ -60,9 +61,20 @@ class GaitReference(NamedTuple):
 def bernstein(degree: int, s: FloatArray) -> FloatArray:
     """(len(s), degree + 1) Bernstein basis at s ∈ [0, 1]."""
     s = np.atleast_1d(np.asarray(s, dtype=np.float64))[:, None]
+    binom, k, k_rev = _bernstein_terms(degree)
+    return binom * s**k * (1.0 - s) ** k_rev
+
+
+@lru_cache(maxsize=16)
+def _bernstein_terms(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(binomials, exponents of s, exponents of 1 − s) as (1, degree + 1) rows."""
     k = np.arange(degree + 1)[None, :]
     binom = np.array([comb(degree, int(i)) for i in range(degree + 1)])[None, :]
-    return binom * s**k * (1.0 - s) ** (degree - k)
+    for arr in (k, binom):
+        arr.setflags(write=False)
+    k_rev = degree - k
+    k_rev.setflags(write=False)
+    return binom, k, k_rev
 
 
 def elevate(coeffs: FloatArray, degree: int) -> FloatArray:

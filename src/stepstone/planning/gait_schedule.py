@@ -98,6 +98,11 @@ class TrotSchedule:
         self._durations = np.array([qs, ds, qs, ds])
         # Phase boundaries within one cycle: starts[i] .. starts[i + 1].
         self._starts = np.concatenate([[0.0], np.cumsum(self._durations)])
+        # The same numbers as Python floats: _locate runs several times per control step,
+        # where numpy's per-call cost on a 4-element array dominates.
+        self._ends_list: list[float] = self._starts[1:].tolist()
+        self._starts_list: list[float] = self._starts.tolist()
+        self._durations_list: list[float] = self._durations.tolist()
 
     @property
     def period_s(self) -> float:
@@ -121,14 +126,15 @@ class TrotSchedule:
         cycle = math.floor((t + TIME_EPS_S) / period)
         tau = t - cycle * period
         # First phase whose end lies beyond tau (zero-length phases are skipped).
-        idx = int(np.searchsorted(self._starts[1:], tau + TIME_EPS_S, side="right"))
+        probe = tau + TIME_EPS_S
+        idx = sum(1 for end in self._ends_list if end <= probe)  # searchsorted, side="right"
         idx = min(idx, 3)
-        return idx, max(0.0, tau - float(self._starts[idx]))
+        return idx, max(0.0, tau - self._starts_list[idx])
 
     def phase_at(self, t_s: float) -> GaitPhase:
         """Phase index, name and the fraction of it elapsed at ``t_s``."""
         idx, elapsed = self._locate(t_s)
-        frac = min(max(elapsed / float(self._durations[idx]), 0.0), 1.0)
+        frac = min(max(elapsed / self._durations_list[idx], 0.0), 1.0)
         return GaitPhase(idx, PHASE_NAMES[idx], frac)
 
     def contact_at(self, t_s: float) -> BoolArray:

@@ -52,7 +52,7 @@ from stepstone.geometry import rot_z, yaw_of
 from stepstone.library.step_lengths import SWING_LEGS
 from stepstone.planning.gait_schedule import TrotSchedule
 from stepstone.planning.nominal_reference import ReferenceConfig
-from stepstone.robot.single_body import RigidBodyState, a1_single_body
+from stepstone.robot.single_body import RigidBodyState, a1_single_body, trusted_state
 
 if TYPE_CHECKING:
     from stepstone.library.gait import GaitParameters
@@ -254,5 +254,5 @@ class SteppedGaitReference:
             R_ref = Rz @ R
             p_ref = state.p_world + Rz @ (p - p0) + corr * (k * dt)
             p_ref[2] = p[2] + (R_ref @ self._com_body)[2]  # γ's trunk origin → the CoM
-            out.append(RigidBodyState(p_ref, Rz @ v + corr, R_ref, omega))
+            out.append(trusted_state(p_ref, Rz @ v + corr, R_ref, omega))  # all fresh arrays
         return out

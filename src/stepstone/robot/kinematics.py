@@ -27,21 +27,25 @@ class LegKinematics:
         self._site = [self.model.site(f"{n}_foot").id for n in a1.LEG_NAMES]
         self._jacp = np.zeros((3, self.model.nv))
         self._q_posed: FloatArray | None = None
+        self._q_bytes = b""
         self._gravity_world = self.model.opt.gravity.copy()  # the simulator's own g
         self._bias = np.zeros(self.model.nv)
 
     def _pose(self, q_joints: FloatArray) -> None:
         q = np.asarray(q_joints, dtype=np.float64)
+        # The controllers ask several times per reading for the same angles: comparing
+        # the bytes with the last posed (checked) angles is the cheap test, so it comes first.
+        if q.shape == (a1.N_JOINTS,) and q.tobytes() == self._q_bytes:
+            return
         if q.shape != (a1.N_JOINTS,) or not np.isfinite(q).all():
             raise ConfigError(f"q_joints must be 12 finite joint angles, got {q!r}")
-        if self._q_posed is not None and np.array_equal(q, self._q_posed):
-            return
         d = self.data
         d.qpos[:7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
         d.qpos[7:] = q
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
         self._q_posed = q.copy()
+        self._q_bytes = self._q_posed.tobytes()
 
     def foot_positions_body(self, q_joints: FloatArray) -> FloatArray:
         """(4, 3) foot-sphere centres in the trunk frame, m."""

@@ -125,6 +125,25 @@ class RigidBodyState:
             object.__setattr__(self, name, arr)
 
 
+def trusted_state(
+    p_world: FloatArray, v_world: FloatArray, R_world_body: FloatArray, omega_body: FloatArray
+) -> RigidBodyState:
+    """A :class:`RigidBodyState` of arrays the package computed itself (float64, the
+    right shapes, finite by construction: e.g. a gait reference from the checked library
+    at an estimated state), stored read-only without the copies and checks — the gait
+    reference makes a dozen per MPC cycle. The caller must not change them afterwards."""
+    state = object.__new__(RigidBodyState)
+    for name, arr in (
+        ("p_world", p_world),
+        ("v_world", v_world),
+        ("R_world_body", R_world_body),
+        ("omega_body", omega_body),
+    ):
+        arr.setflags(write=False)
+        object.__setattr__(state, name, arr)
+    return state
+
+
 @dataclass(frozen=True, eq=False)
 class SingleBodyModel:
     """``params`` for the MPC and ``com_offset_body_m``: trunk origin -> CoM, trunk frame."""
