@@ -99,7 +99,12 @@ class SelfFilter:
         reach = np.linalg.norm(self.model.geom_size[self._geoms], axis=1) + m
         lo = (centres - reach[:, None]).min(axis=0)
         hi = (centres + reach[:, None]).max(axis=0)
-        near = np.flatnonzero(((p >= lo) & (p <= hi)).all(axis=1))
+        # x first (most points lie ahead of the body's box), then y and z of those left.
+        x = p[:, 0]
+        near = np.flatnonzero((x >= lo[0]) & (x <= hi[0]))
+        if near.size:
+            rest = p[near, 1:]
+            near = near[((rest >= lo[1:]) & (rest <= hi[1:])).all(axis=1)]
         if near.size == 0:
             return out
         q = p[near]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,10 +61,18 @@ class CameraIntrinsics:
         return 2.0 * math.atan(0.5 * self.height / self.fy)
 
     def rays(self) -> FloatArray:
-        """(H, W, 3) ray of every pixel in the camera frame, scaled to z = 1."""
-        u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
-        x, y = (u - self.cx) / self.fx, (v - self.cy) / self.fy
-        return np.stack([x, y, np.ones_like(x)], axis=-1)
+        """(H, W, 3) ray of every pixel in the camera frame, scaled to z = 1 (read-only:
+        made once per intrinsics, as every image of a camera deprojects through them)."""
+        return _rays(self)
+
+
+@lru_cache(maxsize=8)
+def _rays(intr: CameraIntrinsics) -> FloatArray:
+    u, v = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    x, y = (u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy
+    rays = np.stack([x, y, np.ones_like(x)], axis=-1)
+    rays.setflags(write=False)
+    return rays
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
