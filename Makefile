@@ -11,12 +11,12 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # Create the venv, install stepstone, and run the main job: the full stack (estimator on
-# the robot's noisy sensors, camera map, footstep planner, library gaits, GVMPC) on an
-# aligned course with the paper's 7-18 cm gaps (course 300, one it crosses; the campaign
+# the robot's noisy sensors, camera map, footstep planner, library gaits, GVMPC) on a
+# random course with the paper's 7-18 cm gaps (course 300, one it crosses; the campaign
 # figures of the README say how often it does).
 demo: $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
-	$(BIN)/stepstone run --controller gvmpc --terrain aligned --seed 300 \
+	$(BIN)/stepstone run --controller gvmpc --terrain random --seed 300 \
 		--duration 25 --out $(OUT) --overwrite
 
 # Install the development extras and run the whole check suite.

@@ -243,7 +243,8 @@ def _stone_pictures(
         out / "map.png",
         lambda tmp: plot_stone_map(
             tmp, terrain, controller, result.outcome, a["base_p_world"][:, :2],
-            f"{name}: map, mask (green), planned (o) and actual (x) footholds, trunk",
+            f"{name}: the last map (a window around the robot), mask (green),\n"
+            "planned (o) and actual (x) footholds, trunk",
         ),
     )  # fmt: skip
     p_vel = write_atomic(
