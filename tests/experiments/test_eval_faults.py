@@ -135,8 +135,16 @@ def test_the_fault_table_counts_each_case(tmp_path: Path) -> None:
     assert "| nominal | none | random | gvmpc | 4/4 |" in table
     assert "| `push=5` | moderate | random | gvmpc | 1/4 |" in table
     assert "3× trunk tilt # rad" in table  # like reasons grouped, numbers elided
+    # Paired with nominal course by course: seeds 0-2 lost; exact McNemar 2 * (1/2)^3.
+    assert "| 3 lost, 0 gained of 4 (p = 0.25) |" in table
     csv_lines = files[1].read_text().splitlines()
     assert len(csv_lines) == 3  # header, nominal, push (the other cases have no trials)
+    assert csv_lines[2].split(",")[9:12] == ["3", "0", "0.25"]
+    # A course the nominal campaign did not run is not paired.
+    _fake_trial(case_folder(tmp_path, push), 9, "success", "reached the goal")
+    assert (
+        "| 3 lost, 0 gained of 4 (p = 0.25) |" in write_fault_table(tmp_path, cases)[0].read_text()
+    )
     with pytest.raises(ConfigError):
         write_fault_table(tmp_path / "empty", cases)
 

@@ -5,9 +5,12 @@ a severe level) runs as one ordinary campaign per fault case, in ``DIR/<case>/``
 resumable and reportable on its own, ``stepstone eval --report DIR/<case>``), beside a
 ``DIR/nominal/`` campaign without faults on the same courses.  :func:`write_fault_table`
 reads them back and writes ``DIR/fault_table.md`` and ``DIR/fault_table.csv``: per fault
-case, terrain and controller the successes with their 95 % Wilson interval and the most
-common failure reasons.  Trial i of every case runs course seed S + i, and the faults are
-seeded by the course seed, so the cases are paired with the nominal campaign.
+case, terrain and controller the successes with their 95 % Wilson interval, the most
+common failure reasons, and the comparison with the nominal campaign course by course.
+Trial i of every case runs course seed S + i, and the faults are seeded by the course
+seed, so the cases are paired with the nominal campaign: "lost" counts the courses
+crossed without the fault and not with it, "gained" the reverse, and the exact McNemar
+p-value says whether the difference is more than chance.
 """
 
 from __future__ import annotations
@@ -16,9 +19,11 @@ import csv
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from stepstone.errors import ConfigError
 from stepstone.experiments.campaign_report import CellStats, cell_stats, load_records
+from stepstone.experiments.campaign_stats import PairedComparison, paired_comparison
 from stepstone.sim.faults import FAULT_MATRIX, FaultCase
 from stepstone.sim.files import write_text_atomic
 
@@ -41,25 +46,53 @@ def case_folder(out: str | Path, case: FaultCase) -> Path:
 
 @dataclass(frozen=True)
 class FaultRow:
-    """One row of the fault table: a case's cell (terrain × controller)."""
+    """One row of the fault table: a case's cell (terrain × controller), and that cell
+    against the nominal campaign's over their common courses (None for the nominal row
+    or without nominal trials)."""
 
     case: FaultCase
     cell: CellStats
+    vs_nominal: PairedComparison | None = None
+
+
+def _crossed(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[int, bool]]:
+    """(terrain, controller) -> course seed -> crossed."""
+    out: dict[tuple[str, str], dict[int, bool]] = {}
+    for r in records:
+        out.setdefault((r["terrain"], r["controller"]), {})[int(r["seed"])] = (
+            r["outcome"] == "success"
+        )
+    return out
 
 
 def fault_rows(out: str | Path, cases: tuple[FaultCase, ...]) -> list[FaultRow]:
     """The rows of every case with finished trials, case by case, cell by cell."""
+    nominal_folder = case_folder(out, NOMINAL)
+    nominal = _crossed(load_records(nominal_folder)) if (nominal_folder / "trials").is_dir() else {}
     rows = []
     for case in cases:
         folder = case_folder(out, case)
         if not (folder / "trials").is_dir():
             continue
         records = load_records(folder)
-        cells = sorted({(r["terrain"], r["controller"]) for r in records})
-        for terrain, controller in cells:
+        crossed = _crossed(records)
+        for terrain, controller in sorted(crossed):
             mine = [r for r in records if (r["terrain"], r["controller"]) == (terrain, controller)]
-            rows.append(FaultRow(case, cell_stats(terrain, controller, mine)))
+            base = nominal.get((terrain, controller))
+            paired = (
+                paired_comparison(terrain, "nominal", case.spec, base, crossed[terrain, controller])
+                if case.spec and base
+                else None
+            )
+            rows.append(FaultRow(case, cell_stats(terrain, controller, mine), paired))
     return rows
+
+
+def _against_nominal(row: FaultRow) -> str:
+    c = row.vs_nominal
+    if c is None:
+        return "—"
+    return f"{c.a_only} lost, {c.b_only} gained of {c.pairs} (p = {c.p_value:.2g})"
 
 
 def _label(case: FaultCase) -> str:
@@ -70,8 +103,8 @@ def table_markdown(rows: list[FaultRow]) -> str:
     """The fault table as Markdown (rows: case × terrain × controller)."""
     lines = [
         "| fault | severity | terrain | controller | success | 95 % interval | "
-        "failures (most common reasons) |",
-        "|---|---|---|---|---|---|---|",
+        "against nominal (same courses) | failures (most common reasons) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         c = row.cell
@@ -79,22 +112,30 @@ def table_markdown(rows: list[FaultRow]) -> str:
         lines.append(
             f"| {_label(row.case)} | {row.case.severity} | {c.terrain} | {c.controller} | "
             f"{c.successes}/{c.trials} | {100 * c.wilson_low:.0f}–{100 * c.wilson_high:.0f} % "
-            f"| {reasons} |"
+            f"| {_against_nominal(row)} | {reasons} |"
         )
     descriptions = [f"- {_label(case)}: {case.description}" for case in {r.case: 0 for r in rows}]
-    return "\n".join([*lines, "", "Faults:", *descriptions]) + "\n"
+    notes = [
+        "",
+        "Against nominal: courses crossed without the fault but not with it (lost) and the "
+        "reverse (gained), over the courses both ran; p: exact McNemar.",
+    ]
+    return "\n".join([*lines, "", "Faults:", *descriptions, *notes]) + "\n"
 
 
 def table_csv(rows: list[FaultRow]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["fault", "severity", "terrain", "controller", "trials", "successes",
-                "wilson_low", "wilson_high", "mpc_fallbacks", "top_reasons"])  # fmt: skip
+                "wilson_low", "wilson_high", "mpc_fallbacks", "lost_vs_nominal",
+                "gained_vs_nominal", "mcnemar_p", "top_reasons"])  # fmt: skip
     for row in rows:
-        c = row.cell
+        c, v = row.cell, row.vs_nominal
         w.writerow([row.case.spec or "nominal", row.case.severity, c.terrain, c.controller,
                     c.trials, c.successes, f"{c.wilson_low:.4f}", f"{c.wilson_high:.4f}",
                     "" if c.mpc_fallbacks is None else c.mpc_fallbacks,
+                    "" if v is None else v.a_only, "" if v is None else v.b_only,
+                    "" if v is None else f"{v.p_value:.4g}",
                     " | ".join(c.top_reasons)])  # fmt: skip
     return buf.getvalue()
 
