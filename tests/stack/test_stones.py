@@ -375,3 +375,33 @@ def test_the_full_stack_crosses_the_paper_s_gaps() -> None:
     _, _, result = _trial(tc, StoneTrotConfig(), 25.0)
     assert result.outcome.kind is OutcomeKind.SUCCESS, result.outcome.reason
     assert "gap" not in [f.surface for f in result.outcome.footsteps]
+
+
+def test_a_standstill_calibration_removes_a_constant_gyro_bias() -> None:
+    """An uncalibrated gyro (0.01 rad/s on every axis, a fault): with
+    ``gyro_calibration_s`` the robot stands first, takes the bias from the readings less
+    the rate its fixed feet show, and restarts its filter with it at the pose the feet
+    give; without it, the heading drifts at the bias."""
+    from stepstone.geometry import yaw_of
+
+    tc = TerrainConfig(kind="aligned", seed=3, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    terrain = make_terrain(tc)
+    yaw_error = {}
+    for seconds in (0.0, 1.0):
+        config = with_course(StoneTrotConfig(gyro_calibration_s=seconds), tc)
+        ctrl = StoneTrotController(config, terrain=terrain)
+        faults = FaultConfig(gyro_bias_rps=0.01)
+        world = World(terrain, replace(stone_world_config(config), faults=faults))
+        run_trial(world, ctrl, RunConfig(duration_s=3.0, record=False))
+        assert ctrl.base is not None
+        yaw_error[seconds] = yaw_of(ctrl.base.R_world_body) - yaw_of(
+            world.base_state().R_world_body
+        )
+        if seconds:
+            assert ctrl.gyro_bias_calibrated is not None
+            np.testing.assert_allclose(ctrl.gyro_bias_calibrated, 0.01, atol=1e-3)
+            first_step = min(tau for tau, plan in ctrl.plans)
+            assert first_step >= seconds  # it stood out the calibration before planning
+        else:
+            assert ctrl.gyro_bias_calibrated is None
+    assert abs(yaw_error[1.0]) < 3e-3 < 0.02 < abs(yaw_error[0.0])  # 0.01 rad/s for 3 s

@@ -40,7 +40,7 @@ kinematic model's error; ``min_foot_std_m`` 0.5 mm for the rolling model's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -104,16 +104,32 @@ class BaseStateEstimator:
         # (4, 3) m, trunk frame: the last reading's foot kinematics (before rolling).
         self.foot_positions_body = np.zeros((4, 3))
 
-    def reset(self, initial: BaseState, t_s: float, covariance: FloatArray | None = None) -> None:
+    def reset(
+        self,
+        initial: BaseState,
+        t_s: float,
+        covariance: FloatArray | None = None,
+        gyro_bias: FloatArray | None = None,
+        gyro_bias_std: float | None = None,
+    ) -> None:
         """Start the filter at a known pose (e.g. the spawn pose on the start platform),
         with the (9, 9) prior ``covariance`` of its (R, v, p) error (default: the
-        config's, :meth:`InEKFConfig.initial_covariance`)."""
+        config's, :meth:`InEKFConfig.initial_covariance`). ``gyro_bias`` (3,) rad/s and
+        its ``gyro_bias_std`` (rad/s): a calibrated bias to start from
+        (:mod:`~stepstone.estimation.gyro_calibration`; default zero, with the config's
+        ``initial_gyro_bias_std``)."""
         cfg = self.config.inekf
+        if gyro_bias_std is not None:
+            cfg = replace(cfg, initial_gyro_bias_std=float(gyro_bias_std))  # checked there
         cov = cfg.initial_covariance() if covariance is None else covariance
+        bias = np.zeros(3) if gyro_bias is None else gyro_bias
         self._ekf = InvariantEKF(
             cfg,
-            BaseEstimate(initial.R_world_body, initial.v_world, initial.p_world, cov, t_s=t_s),
-        )
+            BaseEstimate(
+                initial.R_world_body, initial.v_world, initial.p_world, cov,
+                bias_gyro=bias, t_s=t_s,
+            ),
+        )  # fmt: skip
         self._t_last = t_s
         self._roll_world[:] = 0.0
         self._was_contact[:] = False

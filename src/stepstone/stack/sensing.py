@@ -140,9 +140,19 @@ class EstimatedState:
     def covariance(self) -> FloatArray | None:
         return None if self.estimate is None else self.estimate.covariance
 
-    def reset(self, readings: SensorReadings) -> BaseState:
-        start = level_start_state(readings, self.start_xy_m)
-        self.estimator.reset(start, readings.t_s)
+    def reset(
+        self,
+        readings: SensorReadings,
+        gyro_bias: FloatArray | None = None,
+        gyro_bias_std: float | None = None,
+        start: BaseState | None = None,
+    ) -> BaseState:
+        """Start the filter at ``start`` (default: the standing pose of ``readings``, level
+        on the feet at the start), optionally from a calibrated gyro bias (rad/s) and its
+        std (rad/s)."""
+        if start is None:
+            start = level_start_state(readings, self.start_xy_m)
+        self.estimator.reset(start, readings.t_s, gyro_bias=gyro_bias, gyro_bias_std=gyro_bias_std)
         self._z_offset, self._t_last = 0.0, None
         self._history.clear()
         return self.update(readings)

@@ -36,6 +36,8 @@ import mujoco
 import numpy as np
 
 from stepstone.errors import ConfigError
+from stepstone.estimation.gyro_calibration import GyroCalibration, rotation_between
+from stepstone.geometry import quat_wxyz_from_matrix as quat_from_matrix
 from stepstone.perception.footholds import FootholdMap
 from stepstone.planning.footsteps import FootstepPlan, FootstepPlanner
 from stepstone.planning.gait_selection import (
@@ -93,6 +95,9 @@ class StoneTrotController(TrotController):
         self.last_map: FootholdMap | None = None
         self.stop_decision = ""
         self.stop_reason: str | None = None
+        self._gyro_calibration: GyroCalibration | None = None
+        self._start_pose: BaseState | None = None
+        self.gyro_bias_calibrated: FloatArray | None = None  # rad/s, once calibrated
 
     def _init_gait_selection(self, cfg: StoneTrotConfig) -> None:
         """The footstep planner and the library's gait selection (hook: a stone trot
@@ -138,6 +143,11 @@ class StoneTrotController(TrotController):
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
         self.velocity_log.clear()
+        calibrate = self.stones.gyro_calibration_s > 0.0
+        estimated = isinstance(self.state_source, EstimatedState)
+        self._gyro_calibration = GyroCalibration() if calibrate and estimated else None
+        self.gyro_bias_calibrated = None
+        self._start_pose = self._base  # the filter's start: the feet stand there
         super().reset(readings)
 
     def _base_state(self, readings: SensorReadings) -> BaseState:
@@ -145,6 +155,11 @@ class StoneTrotController(TrotController):
             return self._base  # reset() and the first step() share one reading
         self._base = self.state_source.update(readings)
         self._base_t = readings.t_s
+        if self._gyro_calibration is not None and isinstance(self.state_source, EstimatedState):
+            # Standing still on the start platform (all four feet down while it stands).
+            feet = self.state_source.estimator.foot_positions_body
+            if readings.foot_contact.all():
+                self._gyro_calibration.add(readings.t_s, readings.gyro_body, feet)
         if readings.foot_contact.any():
             self._last_contact_t_s = readings.t_s
         self.footholds_source.observe(readings)
@@ -177,6 +192,17 @@ class StoneTrotController(TrotController):
     ) -> None:
         self._planned_step = step
         reason = self._estimator_trouble(readings.t_s) or self._camera_trouble(readings.t_s)
+        if not reason and self._gyro_calibration is not None:
+            # Stand out the calibration, then restart the filter with the gyro's bias and
+            # plan from its state at the next step (the footholds of this one are in the
+            # old filter's frame).
+            self._planned_step = -1
+            self._pace_tau_s = None
+            if not self.holding:
+                self._stand(p_feet_world)
+            if readings.t_s - self._reset_t_s >= self.stones.gyro_calibration_s:
+                self._finish_gyro_calibration(readings)
+            return
         if not reason and self._awaiting_first_image():
             # A late camera (latency): stand until its first image is in the map rather
             # than plan on ground it has not shown yet; past max_image_age_s it is lost.
@@ -226,6 +252,27 @@ class StoneTrotController(TrotController):
         self.stop_decision = reason
         self._hold_since_s = tau_s
         self._stand(p_feet_world)
+
+    def _finish_gyro_calibration(self, readings: SensorReadings) -> None:
+        """Restart the filter with the calibrated bias, at the pose that puts the feet back
+        where they stood at the start (the standing controller held the *estimated*
+        attitude, so the real trunk turned at minus the bias meanwhile)."""
+        calibration = self._gyro_calibration
+        assert calibration is not None and isinstance(self.state_source, EstimatedState)
+        assert self._start_pose is not None
+        bias, std = calibration.bias(), calibration.bias_std()
+        first, last = calibration.feet_body()
+        R0, p0 = self._start_pose.R_world_body, self._start_pose.p_world
+        feet_world = p0 + first @ R0.T
+        R, _ = rotation_between(last, feet_world)  # body now → world
+        p = feet_world.mean(axis=0) - R @ last.mean(axis=0)
+        start = BaseState(p, quat_from_matrix(R), R, np.zeros(3), np.zeros(3))
+        self._base = self.state_source.reset(
+            readings, gyro_bias=bias, gyro_bias_std=std, start=start
+        )
+        self._reset_t_s = readings.t_s  # the new filter's prior settles from here
+        self._gyro_calibration = None
+        self.gyro_bias_calibrated = bias
 
     def _foot_lines(self, base: BaseState) -> FloatArray:
         """(4,) world y of the feet's lines this step, m: the course's fixed lines, moved

@@ -152,6 +152,12 @@ class StoneTrotConfig:
         before the robot stops, s: the trot always has two feet down, so a longer silence
         is failed switches (or wiring), and without contacts the filter has no leg
         odometry. Default 0.3 s (a trot step is 0.18 s). Allowed (0, 10].
+    gyro_calibration_s: with the estimator, how long the robot stands on the start
+        platform before its first step to calibrate the gyro, s: the mean reading at
+        standstill is the bias (:mod:`stepstone.estimation.gyro_calibration`), and the
+        filter restarts from the standing pose with it. 0 (the default) starts walking at
+        once, with the filter's bias prior (``estimator.inekf.initial_gyro_bias_std``,
+        sized for an IMU calibrated before the run). Allowed [0, 10].
     """
 
     trot: TrotControllerConfig = field(
@@ -181,6 +187,7 @@ class StoneTrotConfig:
     keep_step_lengths: bool = False
     foot_line_follow: float = 1.0
     support_gain_per_s: float = 1.0
+    gyro_calibration_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -198,6 +205,7 @@ class StoneTrotConfig:
         check_range("max_no_contact_s", self.max_no_contact_s, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
+        check_range("gyro_calibration_s", self.gyro_calibration_s, 0.0, 10.0)
         check_range("support_gain_per_s", self.support_gain_per_s, 0.0, 20.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
