@@ -190,6 +190,17 @@ def register_eval(
                     typer.echo(line)
                 return
             if report is not None:
+                from stepstone.experiments.fault_table import (
+                    is_fault_matrix,
+                    matrix_cases,
+                    write_fault_table,
+                )
+
+                if is_fault_matrix(report):  # a matrix's folder: its fault table, case by case
+                    files = write_fault_table(report, matrix_cases("all"))
+                    typer.echo(files[0].read_text())
+                    typer.echo(f"wrote {report}/: " + ", ".join(p.name for p in files))
+                    return
                 files = write_report(report)
                 _echo_table(report)
                 typer.echo(f"wrote {report}/: " + ", ".join(p.name for p in files))

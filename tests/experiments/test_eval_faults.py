@@ -147,6 +147,13 @@ def test_the_fault_table_counts_each_case(tmp_path: Path) -> None:
     )
     with pytest.raises(ConfigError):
         write_fault_table(tmp_path / "empty", cases)
+    # `--report` on the matrix's folder rebuilds the table from the case folders alone
+    # (a matrix stopped part-way, or one run case by case).
+    (tmp_path / "fault_table.md").unlink()
+    code, out = eval_cli("--report", str(tmp_path))
+    assert code == 0, out
+    assert "| `push=5` | moderate | random | gvmpc | 2/5 |" in out
+    assert (tmp_path / "fault_table.md").exists()
 
 
 def test_the_fault_matrix_dry_run_lists_every_case(tmp_path: Path) -> None:

@@ -140,6 +140,15 @@ def table_csv(rows: list[FaultRow]) -> str:
     return buf.getvalue()
 
 
+def is_fault_matrix(out: str | Path) -> bool:
+    """Whether ``out`` is a fault matrix's folder (case folders with trials, and no
+    campaign of its own): ``stepstone eval --report`` then rebuilds its fault table."""
+    out = Path(out)
+    if (out / "config.json").exists():
+        return False
+    return any((case_folder(out, c) / "trials").is_dir() for c in matrix_cases("all"))
+
+
 def write_fault_table(out: str | Path, cases: tuple[FaultCase, ...]) -> list[Path]:
     """``DIR/fault_table.md`` and ``DIR/fault_table.csv`` from the cases' trial files."""
     rows = fault_rows(out, cases)
