@@ -230,14 +230,14 @@ class StoneTrotController(TrotController):
                 self._offsets_x,
             )
             lo, hi = cfg.planner.step_range_m
-            plan = self.planner.plan(
-                p_feet_world[:, :2],
-                FIRST_SWING_OF_STEP[step % 2],
-                np.clip(nominal, lo, hi),
-                fmap,
-                fmap,
-                self._foot_lines(base),
-            )
+            args = (p_feet_world[:, :2], FIRST_SWING_OF_STEP[step % 2], np.clip(nominal, lo, hi))
+            plan = self.planner.plan(*args, fmap, fmap, self._foot_lines(base))
+            if not plan.feasible and cfg.recentre_when_blocked:
+                # Lines that followed a trunk pushed off the course can miss its stones:
+                # the course's own lines before a stop (the trunk steers back to them).
+                recentred = self.planner.plan(*args, fmap, fmap, self._line_y)
+                if recentred.feasible:
+                    plan = recentred
             self.plans.append((tau_s, plan))
             if plan.feasible:
                 # The support pull only while the swinging pair marks time (a pull at

@@ -158,6 +158,10 @@ class StoneTrotConfig:
         filter restarts from the standing pose with it. 0 (the default) starts walking at
         once, with the filter's bias prior (``estimator.inekf.initial_gyro_bias_std``,
         sized for an IMU calibrated before the run). Allowed [0, 10].
+    recentre_when_blocked: a plan on the foot lines that follow the trunk that would
+        stop is planned once more on the course's own lines (``foot_line_follow`` 0), and
+        taken if feasible: a trunk pushed sideways off the course moves its lines off the
+        stones with it. Off by default (trials that never stop are unchanged either way).
     """
 
     trot: TrotControllerConfig = field(
@@ -188,6 +192,7 @@ class StoneTrotConfig:
     foot_line_follow: float = 1.0
     support_gain_per_s: float = 1.0
     gyro_calibration_s: float = 0.0
+    recentre_when_blocked: bool = False
 
     def __post_init__(self) -> None:
         check_fields(self)
