@@ -50,6 +50,7 @@ from stepstone.planning.library_reference import LibraryReference
 from stepstone.robot import a1, mjcf
 from stepstone.robot.single_body import RigidBodyState
 from stepstone.sim.types import BaseState, FloatArray, SensorReadings
+from stepstone.stack.contact_filter import ContactDebounce
 from stepstone.stack.sensing import CameraFootholds, EstimatedState, OracleFootholds, OracleState
 from stepstone.stack.stones_config import StoneTrotConfig, with_course
 from stepstone.stack.trot import TrotController
@@ -96,6 +97,7 @@ class StoneTrotController(TrotController):
         self.stop_decision = ""
         self.stop_reason: str | None = None
         self._gyro_calibration: GyroCalibration | None = None
+        self._debounce = ContactDebounce(cfg.contact_debounce_samples)
         self._start_pose: BaseState | None = None
         self.gyro_bias_calibrated: FloatArray | None = None  # rad/s, once calibrated
 
@@ -132,6 +134,7 @@ class StoneTrotController(TrotController):
 
     # --- state and map -----------------------------------------------------------------
     def reset(self, readings: SensorReadings) -> None:
+        self._debounce.reset(readings.foot_contact)
         self._base = self.state_source.reset(readings)
         if readings.depth is not None:  # the map's pose only when an image arrives
             self.footholds_source.update(readings, self.state_source.pose(readings.depth.t_s))
@@ -149,6 +152,9 @@ class StoneTrotController(TrotController):
         self.gyro_bias_calibrated = None
         self._start_pose = self._base  # the filter's start: the feet stand there
         super().reset(readings)
+
+    def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
+        return super().step(t_s, self._debounce.apply(readings))
 
     def _base_state(self, readings: SensorReadings) -> BaseState:
         if self._base is not None and self._base_t == readings.t_s:

@@ -162,6 +162,10 @@ class StoneTrotConfig:
         stop is planned once more on the course's own lines (``foot_line_follow`` 0), and
         taken if feasible: a trunk pushed sideways off the course moves its lines off the
         stones with it. Off by default (trials that never stop are unchanged either way).
+    contact_debounce_samples: how many consecutive foot-switch samples must agree before
+        the controller and its estimator take a change of contact
+        (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
+        Allowed [1, 50].
     """
 
     trot: TrotControllerConfig = field(
@@ -193,6 +197,7 @@ class StoneTrotConfig:
     support_gain_per_s: float = 1.0
     gyro_calibration_s: float = 0.0
     recentre_when_blocked: bool = False
+    contact_debounce_samples: int = 1
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -211,6 +216,7 @@ class StoneTrotConfig:
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
         check_range("gyro_calibration_s", self.gyro_calibration_s, 0.0, 10.0)
+        check_range("contact_debounce_samples", self.contact_debounce_samples, 1, 50)
         check_range("support_gain_per_s", self.support_gain_per_s, 0.0, 20.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
