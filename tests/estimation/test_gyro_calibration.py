@@ -47,7 +47,7 @@ def test_the_bias_is_the_reading_less_the_rate_the_feet_show(seed: int) -> None:
     # A standing controller holding the estimated attitude turns the trunk at -bias: the
     # readings average to about zero, and only the feet tell the bias.
     cal = _stand(bias, -bias, 1.0, seed)
-    assert np.abs(cal._sum / cal.samples).max() < 0.003
+    assert np.abs(cal.mean_reading()).max() < 0.003
     std = cal.bias_std()
     np.testing.assert_allclose(cal.bias(), bias, atol=4 * std)
     # The readings' spread over √n (0.02 / √500) and the feet's 0.1 mm fit: 1e-3 rad/s.

@@ -82,6 +82,12 @@ class GyroCalibration:
         self._last.append(feet.copy())
         self._t_last.append(float(t_s))
 
+    def mean_reading(self) -> FloatArray:
+        """(3,) the mean gyro reading, rad/s (not the bias: the trunk may have turned)."""
+        if self._n == 0:
+            raise SensorError("no standstill sample was taken")
+        return self._sum / self._n
+
     def feet_body(self) -> tuple[FloatArray, FloatArray]:
         """The mean foot positions (4, 3), trunk frame, m, of the first and of the last
         :data:`WINDOW` samples: with the feet fixed on the ground, the trunk's pose now
@@ -108,7 +114,7 @@ class GyroCalibration:
     def bias(self) -> FloatArray:
         """(3,) rad/s: the mean reading less the trunk's mean rate (module docstring)."""
         rate, _ = self._trunk_rate()
-        return self._sum / self._n - rate
+        return self.mean_reading() - rate
 
     def bias_std(self) -> float:
         """Standard deviation of :meth:`bias` (largest axis), rad/s: the readings' spread

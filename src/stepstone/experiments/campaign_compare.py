@@ -27,7 +27,8 @@ def _settings(folder: Path) -> dict[str, Any]:
     return dict(config.get("settings", {})) if isinstance(config, dict) else {}
 
 
-def _by_cell(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[int, bool]]:
+def crossed_by_cell(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[int, bool]]:
+    """(terrain, controller) -> course seed -> crossed, from trial records."""
     cells: dict[tuple[str, str], dict[int, bool]] = {}
     for r in records:
         cells.setdefault((r["terrain"], r["controller"]), {})[int(r["seed"])] = (
@@ -46,7 +47,7 @@ def compare_campaigns(dir_a: str | Path, dir_b: str | Path) -> list[str]:
     """The comparison's lines (module docstring); an OutputError if a folder holds no
     campaign or the two share no cell."""
     a, b = Path(dir_a), Path(dir_b)
-    cells_a, cells_b = _by_cell(load_records(a)), _by_cell(load_records(b))
+    cells_a, cells_b = crossed_by_cell(load_records(a)), crossed_by_cell(load_records(b))
     common = [cell for cell in cells_a if cell in cells_b]
     if not common:
         raise OutputError(

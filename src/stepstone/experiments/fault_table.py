@@ -19,9 +19,9 @@ import csv
 import io
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from stepstone.errors import ConfigError
+from stepstone.experiments.campaign_compare import crossed_by_cell
 from stepstone.experiments.campaign_report import CellStats, cell_stats, load_records
 from stepstone.experiments.campaign_stats import PairedComparison, paired_comparison
 from stepstone.sim.faults import FAULT_MATRIX, FaultCase
@@ -55,27 +55,18 @@ class FaultRow:
     vs_nominal: PairedComparison | None = None
 
 
-def _crossed(records: list[dict[str, Any]]) -> dict[tuple[str, str], dict[int, bool]]:
-    """(terrain, controller) -> course seed -> crossed."""
-    out: dict[tuple[str, str], dict[int, bool]] = {}
-    for r in records:
-        out.setdefault((r["terrain"], r["controller"]), {})[int(r["seed"])] = (
-            r["outcome"] == "success"
-        )
-    return out
-
-
 def fault_rows(out: str | Path, cases: tuple[FaultCase, ...]) -> list[FaultRow]:
     """The rows of every case with finished trials, case by case, cell by cell."""
     nominal_folder = case_folder(out, NOMINAL)
-    nominal = _crossed(load_records(nominal_folder)) if (nominal_folder / "trials").is_dir() else {}
+    has_nominal = (nominal_folder / "trials").is_dir()
+    nominal = crossed_by_cell(load_records(nominal_folder)) if has_nominal else {}
     rows = []
     for case in cases:
         folder = case_folder(out, case)
         if not (folder / "trials").is_dir():
             continue
         records = load_records(folder)
-        crossed = _crossed(records)
+        crossed = crossed_by_cell(records)
         for terrain, controller in sorted(crossed):
             mine = [r for r in records if (r["terrain"], r["controller"]) == (terrain, controller)]
             base = nominal.get((terrain, controller))

@@ -26,8 +26,7 @@ class LegKinematics:
         self.data = mujoco.MjData(self.model)
         self._site = [self.model.site(f"{n}_foot").id for n in a1.LEG_NAMES]
         self._jacp = np.zeros((3, self.model.nv))
-        self._q_posed: FloatArray | None = None
-        self._q_bytes = b""
+        self._q_bytes = b""  # the last posed (checked) angles
         self._gravity_world = self.model.opt.gravity.copy()  # the simulator's own g
         self._bias = np.zeros(self.model.nv)
 
@@ -44,8 +43,7 @@ class LegKinematics:
         d.qpos[7:] = q
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
-        self._q_posed = q.copy()
-        self._q_bytes = self._q_posed.tobytes()
+        self._q_bytes = q.tobytes()
 
     def foot_positions_body(self, q_joints: FloatArray) -> FloatArray:
         """(4, 3) foot-sphere centres in the trunk frame, m."""

@@ -202,20 +202,14 @@ class StoneTrotController(TrotController):
             # Stand out the calibration, then restart the filter with the gyro's bias and
             # plan from its state at the next step (the footholds of this one are in the
             # old filter's frame).
-            self._planned_step = -1
-            self._pace_tau_s = None
-            if not self.holding:
-                self._stand(p_feet_world)
+            self._wait_standing(p_feet_world)
             if readings.t_s - self._reset_t_s >= self.stones.gyro_calibration_s:
                 self._finish_gyro_calibration(readings)
             return
         if not reason and self._awaiting_first_image():
             # A late camera (latency): stand until its first image is in the map rather
             # than plan on ground it has not shown yet; past max_image_age_s it is lost.
-            self._planned_step = -1
-            self._pace_tau_s = None  # waiting for the camera is no lag
-            if not self.holding:
-                self._stand(p_feet_world)
+            self._wait_standing(p_feet_world)
             return
         if not reason:
             # The stones' level in the state's frame: the feet, all down in this QS.
@@ -305,6 +299,14 @@ class StoneTrotController(TrotController):
 
     _pace_x_m = 0.0
     _pace_tau_s: float | None = None
+
+    def _wait_standing(self, p_feet_world: FloatArray) -> None:
+        """Stand and plan again at the next step (a wait, not a stop: no stop reason;
+        the pace starts again, as waiting is no lag)."""
+        self._planned_step = -1
+        self._pace_tau_s = None
+        if not self.holding:
+            self._stand(p_feet_world)
 
     def _stand(self, p_feet_world: FloatArray) -> None:
         """Hold the trunk at its height over all four feet where they are."""
