@@ -106,3 +106,19 @@ def test_the_pose_cache_answers_only_the_same_angles() -> None:
     with pytest.raises(StepstoneError, match="q_joints"):
         kin.foot_jacobians_body(bad)
     np.testing.assert_array_equal(kin.foot_jacobians_body(q), fresh.foot_jacobians_body(q))
+
+
+def test_the_jacobian_cache_follows_the_pose_and_hands_out_copies() -> None:
+    """The estimator and the controller share one instance: a Jacobian kept for a pose is
+    the one a fresh model computes, another pose recomputes it, and a caller that writes
+    into its array does not change the next caller's."""
+    kin, fresh = LegKinematics(), LegKinematics()
+    rng = np.random.default_rng(11)
+    q = a1.NOMINAL_JOINT_ANGLES_RAD.copy()
+    first = kin.foot_jacobians_body(q)
+    first[:] = 0.0  # the caller's copy
+    np.testing.assert_array_equal(kin.foot_jacobians_body(q), fresh.foot_jacobians_body(q))
+    for _ in range(3):
+        q = q + rng.normal(0.0, 0.05, q.shape)
+        kin.foot_positions_body(q)  # poses first, Jacobians asked for after
+        np.testing.assert_array_equal(kin.foot_jacobians_body(q), fresh.foot_jacobians_body(q))

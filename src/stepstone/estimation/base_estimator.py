@@ -91,11 +91,16 @@ class BaseEstimatorConfig:
 
 
 class BaseStateEstimator:
-    """Sensor readings in, trunk pose and velocity out (one filter step per reading)."""
+    """Sensor readings in, trunk pose and velocity out (one filter step per reading).
 
-    def __init__(self, config: BaseEstimatorConfig | None = None) -> None:
+    ``kinematics``: the leg model to use (default: a new one); a stack passes its
+    controller's, which poses the same joint angles at each reading once for both."""
+
+    def __init__(
+        self, config: BaseEstimatorConfig | None = None, kinematics: LegKinematics | None = None
+    ) -> None:
         self.config = config or BaseEstimatorConfig()
-        self._kin = LegKinematics()
+        self._kin = LegKinematics() if kinematics is None else kinematics
         self._ekf: InvariantEKF | None = None
         self._t_last = 0.0
         self._roll_world = np.zeros((4, 3))  # rolling displacement since touchdown, m

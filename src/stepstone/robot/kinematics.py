@@ -27,6 +27,7 @@ class LegKinematics:
         self._site = [self.model.site(f"{n}_foot").id for n in a1.LEG_NAMES]
         self._jacp = np.zeros((3, self.model.nv))
         self._q_bytes = b""  # the last posed (checked) angles
+        self._jac: FloatArray | None = None  # the foot Jacobians at that pose, once asked for
         self._gravity_world = self.model.opt.gravity.copy()  # the simulator's own g
         self._bias = np.zeros(self.model.nv)
 
@@ -44,6 +45,7 @@ class LegKinematics:
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
         self._q_bytes = q.tobytes()
+        self._jac = None
 
     def foot_positions_body(self, q_joints: FloatArray) -> FloatArray:
         """(4, 3) foot-sphere centres in the trunk frame, m."""
@@ -51,13 +53,18 @@ class LegKinematics:
         return self.data.site_xpos[self._site].copy()
 
     def foot_jacobians_body(self, q_joints: FloatArray) -> FloatArray:
-        """(4, 3, 3): d p_foot_body[leg] / d q_joints[leg's three joints]."""
+        """(4, 3, 3): d p_foot_body[leg] / d q_joints[leg's three joints] (a new array).
+
+        Kept per pose: the estimator and the controller of one stack share one instance
+        and ask for the same angles at each reading."""
         self._pose(q_joints)
-        out = np.empty((a1.N_LEGS, 3, 3))
-        for leg, site in enumerate(self._site):
-            mujoco.mj_jacSite(self.model, self.data, self._jacp, None, site)
-            out[leg] = self._jacp[:, 6 + 3 * leg : 9 + 3 * leg]
-        return out
+        if self._jac is None:
+            jac = np.empty((a1.N_LEGS, 3, 3))
+            for leg, site in enumerate(self._site):
+                mujoco.mj_jacSite(self.model, self.data, self._jacp, None, site)
+                jac[leg] = self._jacp[:, 6 + 3 * leg : 9 + 3 * leg]
+            self._jac = jac
+        return self._jac.copy()
 
     def foot_positions_world(
         self, q_joints: FloatArray, p_world: FloatArray, R_world_body: FloatArray

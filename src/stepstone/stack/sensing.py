@@ -121,8 +121,9 @@ class EstimatedState:
         start_xy_m: tuple[float, float] = (0, 0),
         height_from_feet: bool = True,
         height_time_constant_s: float = 0.2,
+        kinematics: LegKinematics | None = None,
     ) -> None:
-        self.estimator = BaseStateEstimator(config)
+        self.estimator = BaseStateEstimator(config, kinematics)
         self.start_xy_m = start_xy_m
         self.height_from_feet = height_from_feet
         self.estimate: BaseEstimate | None = None

@@ -73,7 +73,9 @@ class StoneTrotController(TrotController):
         self.name = f"stones-{cfg.trot.mpc}"
         self._init_gait_selection(cfg)
         self.state_source: OracleState | EstimatedState = (
-            OracleState() if cfg.state_source == "oracle" else EstimatedState(cfg.estimator)
+            OracleState()
+            if cfg.state_source == "oracle"
+            else EstimatedState(cfg.estimator, kinematics=self._kin)  # one leg model for both
         )
         if cfg.map_source == "oracle":
             if terrain is None:

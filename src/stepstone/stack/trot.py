@@ -103,6 +103,12 @@ class TrotController:
         self.solve_times_s: list[float] = []
         self.update_times_s: list[float] = []
 
+    @property
+    def swing_targets_world(self) -> FloatArray:
+        """(4, 3) each leg's swing target (its next touchdown: the foot-sphere centre), m, in
+        the frame of the state the controller uses (a copy)."""
+        return self._footholds.copy()
+
     # --- state (hooks: a stack controller overrides these) ------------------------------
     def _base_state(self, readings: SensorReadings) -> BaseState:
         """The trunk state this step: here the ground truth."""
