@@ -88,6 +88,48 @@ def test_foot_lines_follow_the_trunk_by_foot_line_follow() -> None:
         StoneTrotConfig(foot_line_follow=1.5)
 
 
+def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -> None:
+    """After each feasible plan the path moves ``path_follow_footholds`` of the way to the
+    middle of the front feet's next footholds; the feet's lines are the path's ± the
+    nominal width (with ``foot_line_follow`` 0, as here); 0 keeps the centre line."""
+    from stepstone.terrain import NOMINAL_FOOT_Y_M
+
+    tc = TerrainConfig(kind="random", seed=7, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
+    for follow in (0.0, 0.5):
+        cfg = StoneTrotConfig(
+            state_source="oracle", map_source="oracle", foot_line_follow=0.0,
+            path_follow_footholds=follow,
+        )  # fmt: skip
+        terrain = make_terrain(tc)
+        ctrl = StoneTrotController(with_course(cfg, tc), terrain=terrain)
+        paths: list[float] = []
+        ctrl_plan_step = ctrl._plan_step
+
+        def plan_step(*args: object, ctrl=ctrl, paths=paths, inner=ctrl_plan_step) -> None:
+            paths.append(ctrl.path_y_m)  # the path each plan starts from
+            inner(*args)
+
+        ctrl._plan_step = plan_step  # type: ignore[method-assign]
+        world = World(terrain, stone_world_config(cfg))
+        run_trial(world, ctrl, RunConfig(duration_s=4.0, record=False))  # onto the stones
+        plans = [plan for _, plan in ctrl.plans]
+        assert len(plans) >= 8 and all(p.feasible for p in plans)
+        sign = np.array([-1.0, 1.0, -1.0, 1.0])  # FR, FL, RR, RL
+        path = 0.0
+        for plan, before in zip(plans, paths[-len(plans) :], strict=True):
+            assert before == pytest.approx(path, abs=1e-12)
+            for k, legs in enumerate(plan.swing_legs):
+                for side, leg in enumerate(legs):
+                    line = plan.targets_world[k, side, 1] - plan.lateral_offsets_m[k, side]
+                    assert line == pytest.approx(path + sign[leg] * NOMINAL_FOOT_Y_M, abs=1e-9)
+            front = plan.footholds_by_leg()[:2, 0, 1]
+            path += follow * (0.5 * float(front.sum()) - path)
+        assert ctrl.path_y_m == pytest.approx(path, abs=1e-12)
+        assert (path == 0.0) == (follow == 0.0)  # seed 7: its first stones sit to the left
+    with pytest.raises(ConfigError, match="path_follow_footholds"):
+        StoneTrotConfig(path_follow_footholds=-0.1)
+
+
 def test_the_full_stack_runs_on_its_own_sensors() -> None:
     """Estimator + camera + map + planner for a second: images arrive and are fused, the
     planner runs on the perceived map, nothing reads the ground truth."""

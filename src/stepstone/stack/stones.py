@@ -128,6 +128,13 @@ class StoneTrotController(TrotController):
         return self.stepped.holding
 
     @property
+    def path_y_m(self) -> float:
+        """The lateral line (world y in the state source's frame, m) the gait reference
+        steers the trunk back to: the course's centre line, or, with
+        ``path_follow_footholds``, one that moves towards the front feet's footholds."""
+        return self._path_y
+
+    @property
     def base(self) -> BaseState | None:
         """The base state of the last control step, in the state source's frame (the
         estimator's, or the world's with the state oracle): the frame of the map and the
@@ -145,6 +152,8 @@ class StoneTrotController(TrotController):
         self._planned_step = -1
         self._hold_since_s = None
         self._pace_tau_s = None
+        self._path_y = 0.0
+        self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
         self.velocity_log.clear()
@@ -249,6 +258,10 @@ class StoneTrotController(TrotController):
                 self.stepped.select(step, plan.l0, plan.l1, tau_s, feet_x_m=feet_x)
                 feet = plan.footholds_by_leg()[:, 0, :]
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
+                if cfg.path_follow_footholds > 0.0:  # the trunk between its front footholds
+                    middle = 0.5 * float(feet[0, 1] + feet[1, 1])
+                    self._path_y += cfg.path_follow_footholds * (middle - self._path_y)
+                    self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
                 return
             reason = plan.reason
         self.stop_decision = reason

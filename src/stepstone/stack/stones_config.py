@@ -162,6 +162,14 @@ class StoneTrotConfig:
         stop is planned once more on the course's own lines (``foot_line_follow`` 0), and
         taken if feasible: a trunk pushed sideways off the course moves its lines off the
         stones with it. Off by default (trials that never stop are unchanged either way).
+    path_follow_footholds: how far, at each plan, the trunk's lateral path (the line the
+        gait reference steers it back to, and the feet's lines around it) moves towards
+        the middle of the front feet's planned footholds, in [0, 1]. 0 (the default)
+        keeps the course's centre line *in the estimator's frame*: an estimator whose
+        yaw drifts walks the real trunk off the stones' line (IMU noise ×3: 4–7 cm at
+        3 m), until a stone pair offset the other way is out of the feet's lateral
+        reach. Following the footholds keeps the trunk between the stones it steps on,
+        whatever frame the map is in.
     contact_debounce_samples: how many consecutive foot-switch samples must agree before
         the controller and its estimator take a change of contact
         (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
@@ -198,6 +206,7 @@ class StoneTrotConfig:
     gyro_calibration_s: float = 0.0
     recentre_when_blocked: bool = False
     contact_debounce_samples: int = 1
+    path_follow_footholds: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -215,6 +224,7 @@ class StoneTrotConfig:
         check_range("max_no_contact_s", self.max_no_contact_s, 1e-3, 10.0)
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
+        check_range("path_follow_footholds", self.path_follow_footholds, 0.0, 1.0)
         check_range("gyro_calibration_s", self.gyro_calibration_s, 0.0, 10.0)
         check_range("contact_debounce_samples", self.contact_debounce_samples, 1, 50)
         check_range("support_gain_per_s", self.support_gain_per_s, 0.0, 20.0)
