@@ -109,7 +109,7 @@ def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -
             paths.append(ctrl.path_y_m)  # the path each plan starts from
             inner(*args)
 
-        ctrl._plan_step = plan_step  # type: ignore[method-assign]
+        ctrl._plan_step = plan_step  # type: ignore[method-assign,assignment]
         world = World(terrain, stone_world_config(cfg))
         run_trial(world, ctrl, RunConfig(duration_s=4.0, record=False))  # onto the stones
         plans = [plan for _, plan in ctrl.plans]
