@@ -154,6 +154,7 @@ class StoneTrotController(TrotController):
         self._pace_tau_s = None
         self._path_y = 0.0
         self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
+        self._marked_time = 0  # consecutive steps marked time because the plan was blocked
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
         self.velocity_log.clear()
@@ -243,6 +244,17 @@ class StoneTrotController(TrotController):
             lo, hi = cfg.planner.step_range_m
             args = (p_feet_world[:, :2], FIRST_SWING_OF_STEP[step % 2], np.clip(nominal, lo, hi))
             plan = self.planner.plan(*args, fmap, fmap, self._foot_lines(base))
+            if not plan.feasible and self._marked_time < cfg.blocked_mark_time_steps:
+                # A trunk off its path (pushed, or walked off the stones' line) can leave
+                # the stones ahead outside its feet's lateral band: mark time where the
+                # feet stand (their own lines) while the gait reference steers the trunk
+                # back between them, then plan again.
+                marking = self.planner.plan(*args[:2], np.zeros_like(nominal), fmap, fmap)
+                if marking.feasible:
+                    self._marked_time += 1
+                    plan = marking
+            elif plan.feasible:
+                self._marked_time = 0
             if not plan.feasible and cfg.recentre_when_blocked:
                 # Lines that followed a trunk pushed off the course can miss its stones:
                 # the course's own lines before a stop (the trunk steers back to them).
@@ -314,6 +326,7 @@ class StoneTrotController(TrotController):
 
     _pace_x_m = 0.0
     _pace_tau_s: float | None = None
+    _marked_time = 0
 
     def _wait_standing(self, p_feet_world: FloatArray) -> None:
         """Stand and plan again at the next step (a wait, not a stop: no stop reason;

@@ -170,6 +170,12 @@ class StoneTrotConfig:
         3 m), until a stone pair offset the other way is out of the feet's lateral
         reach. Following the footholds keeps the trunk between the stones it steps on,
         whatever frame the map is in.
+    blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
+        mark time instead (every foot re-planned with step length 0 about where it
+        stands, on its own line, while the gait reference steers the trunk back to its
+        path between the feet), before the controlled stop: a trunk pushed sideways, or
+        walked off the stones' line, moves the feet's lines off the stones ahead. 0 (the
+        default) stops at once. Only trials that would stop change. Allowed [0, 20].
     contact_debounce_samples: how many consecutive foot-switch samples must agree before
         the controller and its estimator take a change of contact
         (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
@@ -207,6 +213,7 @@ class StoneTrotConfig:
     recentre_when_blocked: bool = False
     contact_debounce_samples: int = 1
     path_follow_footholds: float = 0.0
+    blocked_mark_time_steps: int = 0
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -227,6 +234,7 @@ class StoneTrotConfig:
         check_range("path_follow_footholds", self.path_follow_footholds, 0.0, 1.0)
         check_range("gyro_calibration_s", self.gyro_calibration_s, 0.0, 10.0)
         check_range("contact_debounce_samples", self.contact_debounce_samples, 1, 50)
+        check_range("blocked_mark_time_steps", self.blocked_mark_time_steps, 0, 20)
         check_range("support_gain_per_s", self.support_gain_per_s, 0.0, 20.0)
         if self.start_region_x_m is not None:
             lo, hi = (float(v) for v in self.start_region_x_m)
