@@ -449,26 +449,36 @@ def test_a_standstill_calibration_removes_a_constant_gyro_bias() -> None:
     assert abs(yaw_error[1.0]) < 3e-3 < 0.02 < abs(yaw_error[0.0])  # 0.01 rad/s for 3 s
 
 
-def test_a_pushed_trunk_replans_on_the_course_lines_rather_than_stop() -> None:
+def test_a_pushed_trunk_replans_or_marks_time_rather_than_stop() -> None:
     """A 5 N s push at 1-3 s (random course 8004, a fault-matrix case) leaves the trunk
     8 cm to the side on the start platform; the foot lines follow it and miss the first
     right stone (> 12 cm away): the plan stops. With ``recentre_when_blocked`` the plan
-    that would stop is made again on the course's own lines and the robot steps on."""
+    that would stop is made again on the course's own lines, and with
+    ``blocked_mark_time_steps`` the feet mark time where they stand while the trunk
+    steers back between them: either way the robot steps on, never into a gap."""
     from stepstone.sim.faults import parse_fault
 
     tc = TerrainConfig(kind="random", seed=8004)
     terrain = make_terrain(tc)
     outcomes = {}
-    for recentre in (False, True):
-        config = with_course(StoneTrotConfig(recentre_when_blocked=recentre), tc)
+    variants = {
+        "stop": {},
+        "recentre": {"recentre_when_blocked": True},
+        "mark time": {"blocked_mark_time_steps": 4},
+    }
+    for name, options in variants.items():
+        config = with_course(StoneTrotConfig(**options), tc)  # type: ignore[arg-type]
         ctrl = StoneTrotController(config, terrain=terrain)
         faults = parse_fault(["push=5"], seed=8004)
         world = World(terrain, replace(stone_world_config(config), faults=faults))
-        outcomes[recentre] = run_trial(world, ctrl, RunConfig(duration_s=6.0, record=False)).outcome
-    assert outcomes[False].kind is OutcomeKind.STOPPED, outcomes[False]
-    assert "no steppable foothold" in outcomes[False].reason
-    on = outcomes[True]
-    assert on.kind is OutcomeKind.TIMEOUT, on  # still walking at 6 s
-    assert all(f.surface != "gap" for f in on.footsteps)
-    rows = {f.surface[:9] for f in on.footsteps}  # stone_000_R -> stone_000: the row
-    assert {"stone_000", "stone_001"} <= rows
+        outcomes[name] = run_trial(world, ctrl, RunConfig(duration_s=6.0, record=False)).outcome
+    assert outcomes["stop"].kind is OutcomeKind.STOPPED, outcomes["stop"]
+    assert "no steppable foothold" in outcomes["stop"].reason
+    for name in ("recentre", "mark time"):
+        on = outcomes[name]
+        assert on.kind is OutcomeKind.TIMEOUT, (name, on)  # still walking at 6 s
+        assert all(f.surface != "gap" for f in on.footsteps)
+        rows = {f.surface[:9] for f in on.footsteps}  # stone_000_R -> stone_000: the row
+        assert {"stone_000", "stone_001"} <= rows, name
+    with pytest.raises(ConfigError, match="blocked_mark_time_steps"):
+        StoneTrotConfig(blocked_mark_time_steps=21)
