@@ -58,6 +58,12 @@ from stepstone.terrain.config import NOMINAL_FOOT_Y_M
 
 __all__ = ["StoneTrotConfig", "StoneTrotController", "with_course"]
 
+_MARK_TIME_MIN_OFFSET_M = 0.04
+"""How far off its path the trunk must be for a blocked plan to mark time
+(``blocked_mark_time_steps``), m: marking time changes nothing a replan sees but the
+trunk's sideways return to its path; on the path it only delays the stop (and, measured
+on the fault matrix's stops, turned most of them into feet in gaps)."""
+
 _ESTIMATOR_SETTLE_S = 0.5
 """From reset, how long the estimator's prior may keep its velocity σ above the stop's
 threshold, s."""
@@ -244,11 +250,12 @@ class StoneTrotController(TrotController):
             lo, hi = cfg.planner.step_range_m
             args = (p_feet_world[:, :2], FIRST_SWING_OF_STEP[step % 2], np.clip(nominal, lo, hi))
             plan = self.planner.plan(*args, fmap, fmap, self._foot_lines(base))
-            if not plan.feasible and self._marked_time < cfg.blocked_mark_time_steps:
-                # A trunk off its path (pushed, or walked off the stones' line) can leave
-                # the stones ahead outside its feet's lateral band: mark time where the
-                # feet stand (their own lines) while the gait reference steers the trunk
-                # back between them, then plan again.
+            off_path = abs(float(base.p_world[1]) - self._path_y) >= _MARK_TIME_MIN_OFFSET_M
+            if not plan.feasible and off_path and self._marked_time < cfg.blocked_mark_time_steps:
+                # A trunk off its path (pushed sideways) can leave the stones ahead
+                # outside its feet's lateral band: mark time where the feet stand (their
+                # own lines) while the gait reference steers the trunk back between
+                # them, then plan again.
                 marking = self.planner.plan(*args[:2], np.zeros_like(nominal), fmap, fmap)
                 if marking.feasible:
                     self._marked_time += 1

@@ -173,9 +173,10 @@ class StoneTrotConfig:
     blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
         mark time instead (every foot re-planned with step length 0 about where it
         stands, on its own line, while the gait reference steers the trunk back to its
-        path between the feet), before the controlled stop: a trunk pushed sideways, or
-        walked off the stones' line, moves the feet's lines off the stones ahead. 0 (the
-        default) stops at once. Only trials that would stop change. Allowed [0, 20].
+        path between the feet), before the controlled stop — only while the trunk is at
+        least 4 cm off its path: a trunk pushed sideways moves the feet's lines off the
+        stones ahead. 0 (the default) stops at once. Only trials that would stop change.
+        Allowed [0, 20].
     contact_debounce_samples: how many consecutive foot-switch samples must agree before
         the controller and its estimator take a change of contact
         (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
