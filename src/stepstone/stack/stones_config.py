@@ -176,7 +176,10 @@ class StoneTrotConfig:
         path between the feet), before the controlled stop — only while the trunk is at
         least 4 cm off its path: a trunk pushed sideways moves the feet's lines off the
         stones ahead. 0 (the default) stops at once. Only trials that would stop change.
-        Allowed [0, 20].
+        Measured with 4 on the 28 stops of the fault matrix, Table I and the 0.5 m/s
+        campaign (README, "Fault matrix"): 4 of the 5 push stops cross (the fifth still
+        stops), but 8 other stops became falls or feet in gaps (5 of the 8 at 0.5 m/s):
+        not safe beyond a push yet. Allowed [0, 20].
     contact_debounce_samples: how many consecutive foot-switch samples must agree before
         the controller and its estimator take a change of contact
         (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
