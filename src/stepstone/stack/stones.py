@@ -250,24 +250,7 @@ class StoneTrotController(TrotController):
             lo, hi = cfg.planner.step_range_m
             args = (p_feet_world[:, :2], FIRST_SWING_OF_STEP[step % 2], np.clip(nominal, lo, hi))
             plan = self.planner.plan(*args, fmap, fmap, self._foot_lines(base))
-            off_path = abs(float(base.p_world[1]) - self._path_y) >= _MARK_TIME_MIN_OFFSET_M
-            if not plan.feasible and off_path and self._marked_time < cfg.blocked_mark_time_steps:
-                # A trunk off its path (pushed sideways) can leave the stones ahead
-                # outside its feet's lateral band: mark time where the feet stand (their
-                # own lines) while the gait reference steers the trunk back between
-                # them, then plan again.
-                marking = self.planner.plan(*args[:2], np.zeros_like(nominal), fmap, fmap)
-                if marking.feasible:
-                    self._marked_time += 1
-                    plan = marking
-            elif plan.feasible:
-                self._marked_time = 0
-            if not plan.feasible and cfg.recentre_when_blocked:
-                # Lines that followed a trunk pushed off the course can miss its stones:
-                # the course's own lines before a stop (the trunk steers back to them).
-                recentred = self.planner.plan(*args, fmap, fmap, self._line_y)
-                if recentred.feasible:
-                    plan = recentred
+            plan = self._second_chance(plan, args, fmap, base)
             self.plans.append((tau_s, plan))
             if plan.feasible:
                 # The support pull only while the swinging pair marks time (a pull at
@@ -286,6 +269,36 @@ class StoneTrotController(TrotController):
         self.stop_decision = reason
         self._hold_since_s = tau_s
         self._stand(p_feet_world)
+
+    def _second_chance(
+        self,
+        plan: FootstepPlan,
+        args: tuple[FloatArray, str, FloatArray],
+        fmap: FootholdMap,
+        base: BaseState,
+    ) -> FootstepPlan:
+        """A plan that would stop, given the options' second chances (off by default);
+        ``args``: the plan's feet, first swing and nominal steps."""
+        cfg = self.stones
+        if plan.feasible:
+            self._marked_time = 0
+            return plan
+        off_path = abs(float(base.p_world[1]) - self._path_y) >= _MARK_TIME_MIN_OFFSET_M
+        if off_path and self._marked_time < cfg.blocked_mark_time_steps:
+            # A trunk off its path (pushed sideways) can leave the stones ahead outside
+            # its feet's lateral band: mark time where the feet stand (their own lines)
+            # while the gait reference steers the trunk back between them.
+            marking = self.planner.plan(args[0], args[1], np.zeros_like(args[2]), fmap, fmap)
+            if marking.feasible:
+                self._marked_time += 1
+                return marking
+        if cfg.recentre_when_blocked:
+            # Lines that followed a trunk pushed off the course can miss its stones:
+            # the course's own lines before a stop (the trunk steers back to them).
+            recentred = self.planner.plan(*args, fmap, fmap, self._line_y)
+            if recentred.feasible:
+                return recentred
+        return plan
 
     def _finish_gyro_calibration(self, readings: SensorReadings) -> None:
         """Restart the filter with the calibrated bias, at the pose that puts the feet back
