@@ -169,7 +169,9 @@ class StoneTrotConfig:
         yaw drifts walks the real trunk off the stones' line (IMU noise ×3: 4–7 cm at
         3 m), until a stone pair offset the other way is out of the feet's lateral
         reach. Following the footholds keeps the trunk between the stones it steps on,
-        whatever frame the map is in.
+        whatever frame the map is in. Measured with 1 on random courses 8100–8149 (not
+        used to design it): IMU noise ×3 36/50 → 46/50 (McNemar p = 0.021), nominal
+        47/50 → 49/50 (README, "Fault matrix"); off until Table I is measured with it.
     blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
         mark time instead (every foot re-planned with step length 0 about where it
         stands, on its own line, while the gait reference steers the trunk back to its
