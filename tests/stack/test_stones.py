@@ -482,3 +482,29 @@ def test_a_pushed_trunk_replans_or_marks_time_rather_than_stop() -> None:
         assert {"stone_000", "stone_001"} <= rows, name
     with pytest.raises(ConfigError, match="blocked_mark_time_steps"):
         StoneTrotConfig(blocked_mark_time_steps=21)
+
+
+@pytest.mark.slow
+def test_under_imu_noise_the_trunk_follows_the_stones_not_the_drifting_frame() -> None:
+    """IMU noise ×3 on random course 8042 (a fault-matrix case, traced): the heading
+    drifts ≈ 37 mrad and the trunk, held on the course's centre line in the estimator's
+    frame, walks 5 cm off the stones' real line; at 15.8 s a left stone lies beyond its
+    foot's lateral band and the robot stops. With ``path_follow_footholds`` the trunk
+    follows its front footholds and walks on over that row, never into a gap."""
+    from stepstone.sim.faults import parse_fault
+
+    tc = TerrainConfig(kind="random", seed=8042)
+    terrain = make_terrain(tc)
+    outcomes = {}
+    for follow in (0.0, 1.0):
+        config = with_course(StoneTrotConfig(path_follow_footholds=follow), tc)
+        ctrl = StoneTrotController(config, terrain=terrain)
+        faults = parse_fault(["imu_noise=3"], seed=8042)
+        world = World(terrain, replace(stone_world_config(config), faults=faults))
+        outcomes[follow] = run_trial(world, ctrl, RunConfig(duration_s=17.0, record=False)).outcome
+    assert outcomes[0.0].kind is OutcomeKind.STOPPED, outcomes[0.0]
+    assert "no steppable foothold" in outcomes[0.0].reason
+    on = outcomes[1.0]
+    assert on.kind is OutcomeKind.TIMEOUT, on  # still walking at 17 s
+    assert all(f.surface != "gap" for f in on.footsteps)
+    assert on.distance_m > outcomes[0.0].distance_m + 0.2
