@@ -4,10 +4,11 @@ target → foot on the stone, measured on full-stack trials.
 Each trial is the stone stack as ``stepstone eval`` runs it (default ``gvmpc``: the A1
 sensor model, the InEKF, the camera and its map; ``stack_profile.stone_trial``). For every
 touchdown on a stone (or in a gap) — the first of each swing, from the world's own contact
-truth — it takes the leg's swing target (``TrotController.swing_targets_world``, in the
-estimator's frame) and splits the distance from the target to where the foot really
-landed into three parts, each measured in the world (the estimator's frame mapped to the
-world by the estimate's yaw and xy error at that moment, as ``stack_perception.py``):
+truth — it takes the leg's swing target at mid-swing (``TrotController.swing_targets_world``,
+in the estimator's frame; a late touchdown may already see the next step's) and splits
+the distance from the target to where the foot really landed into three parts, each
+measured in the world (the estimator's frame mapped to the world by the estimate's yaw
+and xy error at that moment, as ``stack_perception.py``):
 
 - **plan**: the target itself, mapped to the world when it was set: its distance to its
   stone's nearest edge (the margin the planner meant to keep is 5 cm);
