@@ -94,8 +94,7 @@ class StoneTrotController(TrotController):
             self.footholds_source = CameraFootholds(
                 cfg.camera, model, cfg.start_region_x_m, cfg.segmentation, cfg.self_filter
             )
-        self._path_y = 0.0  # the course's centre line (the robot starts on it, yaw 0)
-        self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
+        self._set_path(0.0)  # the course's centre line (the robot starts on it, yaw 0)
         self._planned_step = -1
         self._base: BaseState | None = None
         self._hold_since_s: float | None = None
@@ -158,8 +157,7 @@ class StoneTrotController(TrotController):
         self._planned_step = -1
         self._hold_since_s = None
         self._pace_tau_s = None
-        self._path_y = 0.0
-        self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
+        self._set_path(0.0)
         self._marked_time = 0  # consecutive steps marked time because the plan was blocked
         self.stop_decision, self.stop_reason = "", None
         self.plans.clear()
@@ -262,8 +260,9 @@ class StoneTrotController(TrotController):
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 if cfg.path_follow_footholds > 0.0:  # the trunk between its front footholds
                     middle = 0.5 * float(feet[0, 1] + feet[1, 1])
-                    self._path_y += cfg.path_follow_footholds * (middle - self._path_y)
-                    self._line_y = self._path_y + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
+                    self._set_path(
+                        self._path_y + cfg.path_follow_footholds * (middle - self._path_y)
+                    )
                 return
             reason = plan.reason
         self.stop_decision = reason
@@ -320,6 +319,11 @@ class StoneTrotController(TrotController):
         self._reset_t_s = readings.t_s  # the new filter's prior settles from here
         self._gyro_calibration = None
         self.gyro_bias_calibrated = bias
+
+    def _set_path(self, path_y_m: float) -> None:
+        """The trunk's lateral path and the feet's lines on it (± the nominal width)."""
+        self._path_y = path_y_m
+        self._line_y = path_y_m + a1.LEG_SIDE_SIGN * NOMINAL_FOOT_Y_M
 
     def _foot_lines(self, base: BaseState) -> FloatArray:
         """(4,) world y of the feet's lines this step, m: the course's fixed lines, moved
