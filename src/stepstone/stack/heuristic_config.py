@@ -36,7 +36,10 @@ class HeuristicStoneConfig(StoneTrotConfig):
         farther than a stride from Raibert's point is another step, not a correction.
 
     The other fields are :class:`StoneTrotConfig`'s, with the same meaning and checks,
-    except ``planner``, which the heuristic does not use (it plans no step sequence).
+    except ``planner`` and the step-sequence options (``foot_line_follow``,
+    ``keep_step_lengths``, ``recentre_when_blocked``, ``path_follow_footholds``,
+    ``blocked_mark_time_steps``, ``support_gain_per_s``), which the heuristic does not use
+    (it plans no step sequence and steers no path).
     """
 
     trot: TrotControllerConfig = field(

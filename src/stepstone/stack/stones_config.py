@@ -164,14 +164,14 @@ class StoneTrotConfig:
         stones with it. Off by default (trials that never stop are unchanged either way).
     path_follow_footholds: how far, at each plan, the trunk's lateral path (the line the
         gait reference steers it back to, and the feet's lines around it) moves towards
-        the middle of the front feet's planned footholds, in [0, 1]. 0 (the default)
-        keeps the course's centre line *in the estimator's frame*: an estimator whose
-        yaw drifts walks the real trunk off the stones' line (IMU noise ×3: 4–7 cm at
-        3 m), until a stone pair offset the other way is out of the feet's lateral
-        reach. Following the footholds keeps the trunk between the stones it steps on,
+        the middle of the front feet's planned footholds, in [0, 1]. 0 keeps the
+        course's centre line *in the estimator's frame*: an estimator whose yaw drifts
+        walks the real trunk off the stones' line (IMU noise ×3: 4–7 cm at 3 m), until a
+        stone pair offset the other way is out of the feet's lateral reach. Following
+        the footholds (1, the default) keeps the trunk between the stones it steps on,
         whatever frame the map is in. Measured with 1 on random courses 8100–8149 (not
         used to design it): IMU noise ×3 36/50 → 46/50 (McNemar p = 0.021), nominal
-        47/50 → 49/50 (README, "Fault matrix"); off until Table I is measured with it.
+        47/50 → 49/50; and Table I with it (README, "Table I").
     blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
         mark time instead (every foot re-planned with step length 0 about where it
         stands, on its own line, while the gait reference steers the trunk back to its
@@ -218,7 +218,7 @@ class StoneTrotConfig:
     gyro_calibration_s: float = 0.0
     recentre_when_blocked: bool = False
     contact_debounce_samples: int = 1
-    path_follow_footholds: float = 0.0
+    path_follow_footholds: float = 1.0
     blocked_mark_time_steps: int = 0
 
     def __post_init__(self) -> None:
