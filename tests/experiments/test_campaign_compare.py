@@ -65,3 +65,23 @@ def test_compare_from_the_command_line(tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["eval", "--compare", str(a), str(b)])
     assert result.exit_code == 0, result.output
     assert "0 crossed by A only, 1 by B only (McNemar exact p = 1)" in result.output
+
+
+def test_a_report_kept_without_its_trial_files_still_compares(tmp_path: Path) -> None:
+    """A campaign shipped as its report (``results/``: trials.jsonl, no trials/ folder)
+    pairs with a fresh one exactly as the full folder did, and a bad line is named."""
+    cell = ("random", "gvmpc")
+    full = _campaign(tmp_path / "full", {cell: [True, True, False, True]})
+    b = _campaign(tmp_path / "b", {cell: [False, True, True, True]})
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    records = [json.loads(p.read_text()) for p in sorted((full / "trials").glob("*.json"))]
+    (kept / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    (kept / "config.json").write_text((full / "config.json").read_text())
+    assert compare_campaigns(kept, b)[1:] == compare_campaigns(full, b)[1:]
+    (kept / "trials.jsonl").write_text('{"terrain": "random"}\n')
+    with pytest.raises(OutputError, match="line 1 is not a trial record"):
+        compare_campaigns(kept, b)
+    (kept / "trials.jsonl").write_text("{not json\n")
+    with pytest.raises(OutputError, match="unreadable"):
+        compare_campaigns(kept, b)

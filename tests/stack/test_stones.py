@@ -61,12 +61,16 @@ def test_with_both_oracles_it_crosses_an_aligned_course_on_the_stones() -> None:
 
 def test_foot_lines_follow_the_trunk_by_foot_line_follow() -> None:
     """Each plan's foot lines (target y minus its lateral offset) are the course's lines
-    moved by foot_line_follow × the trunk's y at the planning step (the state it read)."""
+    moved by foot_line_follow × the trunk's y at the planning step (the state it read),
+    about the course's centre line (path_follow_footholds 0: its own test is next)."""
     from stepstone.terrain import NOMINAL_FOOT_Y_M
 
     tc = TerrainConfig(kind="random", seed=5, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
     for follow in (0.0, 0.5):
-        cfg = StoneTrotConfig(state_source="oracle", map_source="oracle", foot_line_follow=follow)
+        cfg = StoneTrotConfig(
+            state_source="oracle", map_source="oracle", foot_line_follow=follow,
+            path_follow_footholds=0.0,
+        )  # fmt: skip
         terrain = make_terrain(tc)
         ctrl = StoneTrotController(with_course(cfg, tc), terrain=terrain)
         world = World(terrain, stone_world_config(cfg))
@@ -455,16 +459,21 @@ def test_a_pushed_trunk_replans_or_marks_time_rather_than_stop() -> None:
     right stone (> 12 cm away): the plan stops. With ``recentre_when_blocked`` the plan
     that would stop is made again on the course's own lines, and with
     ``blocked_mark_time_steps`` the feet mark time where they stand while the trunk
-    steers back between them: either way the robot steps on, never into a gap."""
+    steers back between them: either way the robot steps on, never into a gap. All with
+    the trunk's path on the course's centre line (``path_follow_footholds`` 0, the
+    default until session 15); with the path following its footholds (the default) the
+    trunk is not held 8 cm aside and walks on too."""
     from stepstone.sim.faults import parse_fault
 
     tc = TerrainConfig(kind="random", seed=8004)
     terrain = make_terrain(tc)
     outcomes = {}
+    centre = {"path_follow_footholds": 0.0}
     variants = {
-        "stop": {},
-        "recentre": {"recentre_when_blocked": True},
-        "mark time": {"blocked_mark_time_steps": 4},
+        "stop": centre,
+        "recentre": {**centre, "recentre_when_blocked": True},
+        "mark time": {**centre, "blocked_mark_time_steps": 4},
+        "follow footholds": {},
     }
     for name, options in variants.items():
         config = with_course(StoneTrotConfig(**options), tc)  # type: ignore[arg-type]
@@ -474,7 +483,7 @@ def test_a_pushed_trunk_replans_or_marks_time_rather_than_stop() -> None:
         outcomes[name] = run_trial(world, ctrl, RunConfig(duration_s=6.0, record=False)).outcome
     assert outcomes["stop"].kind is OutcomeKind.STOPPED, outcomes["stop"]
     assert "no steppable foothold" in outcomes["stop"].reason
-    for name in ("recentre", "mark time"):
+    for name in ("recentre", "mark time", "follow footholds"):
         on = outcomes[name]
         assert on.kind is OutcomeKind.TIMEOUT, (name, on)  # still walking at 6 s
         assert all(f.surface != "gap" for f in on.footsteps)

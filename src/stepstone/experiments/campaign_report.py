@@ -42,11 +42,26 @@ def read_json(path: Path) -> Any:
 
 
 def load_records(out_dir: Path) -> list[dict[str, Any]]:
-    """Every finished trial's record under ``out_dir/trials``."""
+    """Every finished trial's record under ``out_dir/trials``; without that folder, the
+    records of its ``trials.jsonl`` (a campaign's report kept without its trial files,
+    like the ones shipped in ``results/``, can still be compared and re-reported)."""
     folder = Path(out_dir) / "trials"
-    if not folder.is_dir():
-        raise OutputError(f"{out_dir} holds no campaign (no trials/ folder)")
-    return [read_json(p) for p in sorted(folder.glob("*.json")) if not p.name.startswith(".")]
+    if folder.is_dir():
+        return [read_json(p) for p in sorted(folder.glob("*.json")) if not p.name.startswith(".")]
+    jsonl = Path(out_dir) / "trials.jsonl"
+    if not jsonl.is_file():
+        raise OutputError(f"{out_dir} holds no campaign (no trials/ folder, no trials.jsonl)")
+    try:
+        lines = jsonl.read_text().splitlines()
+        records = [json.loads(line) for line in lines if line.strip()]
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"{jsonl} is unreadable ({exc})") from exc
+    for i, r in enumerate(records, start=1):
+        if not isinstance(r, dict) or not {"terrain", "controller", "seed", "outcome"} <= set(r):
+            raise OutputError(
+                f"{jsonl} line {i} is not a trial record (terrain, controller, seed, outcome)"
+            )
+    return records
 
 
 def _reason_pattern(reason: str) -> str:
