@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import gc
 import json
+import time
 import tracemalloc
 from pathlib import Path
 from typing import Any
@@ -111,11 +112,23 @@ def test_memory_does_not_grow_with_the_duration(world: World, tmp_path: Path) ->
     assert growth[1] < growth[0] + 10 * frame_bytes, growth
 
 
+def _written(path: Path, timeout_s: float = 30.0) -> bool:
+    """Whether ``path`` holds bytes within ``timeout_s``: ffmpeg encodes in its own process
+    and writes when it gets to it (on a loaded machine, not yet when the last frame is
+    handed over), so the test waits for it rather than racing it."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and path.stat().st_size > 0:
+            return True
+        time.sleep(0.02)
+    return False
+
+
 def test_a_real_mp4_is_complete_or_absent(world: World, tmp_path: Path) -> None:
     path = tmp_path / "video.mp4"
     recorder = VideoRecorder(world, FakeRenderer(), path, VideoConfig(width=96, height=64))
     _record(world, recorder, 0.4)
-    assert recorder.partial_path.stat().st_size > 0 and not path.exists()
+    assert _written(recorder.partial_path) and not path.exists()
     recorder.abort()  # an interrupt at once: nothing left, neither final nor partial
     assert not path.exists() and not recorder.partial_path.exists()
 
