@@ -68,8 +68,8 @@ def test_compare_from_the_command_line(tmp_path: Path) -> None:
 
 
 def test_a_report_kept_without_its_trial_files_still_compares(tmp_path: Path) -> None:
-    """A campaign shipped as its report (``results/``: trials.jsonl, no trials/ folder)
-    pairs with a fresh one exactly as the full folder did, and a bad line is named."""
+    """A campaign passed on as its report (trials.jsonl, no trials/ folder) pairs with
+    another exactly as the full folder did, and a bad line is named."""
     cell = ("random", "gvmpc")
     full = _campaign(tmp_path / "full", {cell: [True, True, False, True]})
     b = _campaign(tmp_path / "b", {cell: [False, True, True, True]})

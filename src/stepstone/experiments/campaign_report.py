@@ -43,8 +43,8 @@ def read_json(path: Path) -> Any:
 
 def load_records(out_dir: Path) -> list[dict[str, Any]]:
     """Every finished trial's record under ``out_dir/trials``; without that folder, the
-    records of its ``trials.jsonl`` (a campaign's report kept without its trial files,
-    like the ones shipped in ``results/``, can still be compared and re-reported)."""
+    records of its ``trials.jsonl`` (a campaign's report passed on without its trial
+    files can still be compared and re-reported)."""
     folder = Path(out_dir) / "trials"
     if folder.is_dir():
         return [read_json(p) for p in sorted(folder.glob("*.json")) if not p.name.startswith(".")]
