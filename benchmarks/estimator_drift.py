@@ -25,9 +25,13 @@ table of earlier ``--out`` files (e.g. cases run as separate processes).
 ``--previous`` replays the same readings with the estimator's defaults before issue 11;
 ``--tilt-prior S`` with a roll/pitch start σ of S rad (the attitude from the feet on the
 level start platform, ``level_attitude_from_feet``, instead of the config's 0.05 rad).
+``--creep C --release S`` also replays with the estimator's foot-creep model
+(``BaseEstimatorConfig.creep_mps_per_n`` C, m/s/N, ``landing_release_s`` S; with the
+``--tilt-prior`` start if given); recordings made before the torques were kept are made
+again.
 
     python benchmarks/estimator_drift.py [--seeds 2] [--seconds 20] [--in-loop] [--previous]
-        [--tilt-prior 0.003]
+        [--tilt-prior 0.003] [--creep 0.0015 --release 0.03]
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from estimator_runs import PREVIOUS_DEFAULTS, metrics, record, record_in_loop, replay
+from stepstone.estimation.base_estimator import BaseEstimatorConfig
 
 CASES = (("flat", 0.25), ("flat", 0.5), ("aligned", 0.25), ("aligned", 0.5))
 
@@ -86,7 +91,9 @@ def _recording(terrain: str, speed: float, seed: int, noisy: bool, args: argpars
     path = Path(args.recordings) / f"{terrain}_{speed:g}_{seed}_{int(noisy)}_{args.seconds:g}.pkl"
     if path.exists():
         with path.open("rb") as f:
-            return pickle.load(f)
+            rec = pickle.load(f)
+        if getattr(rec, "torques_nm", None) is not None:
+            return rec
     rec = record(terrain, speed, seed, noisy, args.seconds)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:
@@ -102,6 +109,8 @@ def main() -> None:
     parser.add_argument("--in-loop", action="store_true")
     parser.add_argument("--previous", action="store_true", help="also the old defaults")
     parser.add_argument("--tilt-prior", type=float, default=None, help="also this start σ")
+    parser.add_argument("--creep", type=float, default=None, help="creep model, m/s/N")
+    parser.add_argument("--release", type=float, default=0.03, help="landing release, s")
     parser.add_argument("--out", default="runs/estimator_drift.jsonl")
     parser.add_argument("--recordings", default="runs/estimator_recordings")
     parser.add_argument("--table", nargs="+", help="only print the table of these --out files")
@@ -129,6 +138,11 @@ def main() -> None:
                         row[f"{label}_tilt"] = metrics(replay(rec, tilt_std_rad=args.tilt_prior))
                     if args.previous:
                         row[f"{label}_prev"] = metrics(replay(rec, PREVIOUS_DEFAULTS))
+                    if args.creep is not None:
+                        creep = BaseEstimatorConfig(
+                            creep_mps_per_n=args.creep, landing_release_s=args.release
+                        )
+                        row[f"{label}_creep"] = metrics(replay(rec, creep, args.tilt_prior))
                 except Exception as exc:  # a walk the stack cannot do: say so, go on
                     row[label] = None
                     row[f"{label}_error"] = f"{type(exc).__name__}: {exc}"
@@ -161,6 +175,17 @@ def main() -> None:
         _table(
             [
                 {"case": r["case"], "clean": r.get("clean_tilt"), "noisy": r.get("noisy_tilt")}
+                for r in rows
+            ]
+        )
+    if args.creep is not None or any("clean_creep" in r for r in rows):
+        print(
+            f"\nThe same readings, the foot-creep model (creep {args.creep} m/s/N, landing "
+            f"release {args.release} s; roll/pitch start σ {args.tilt_prior}):"
+        )
+        _table(
+            [
+                {"case": r["case"], "clean": r.get("clean_creep"), "noisy": r.get("noisy_creep")}
                 for r in rows
             ]
         )

@@ -57,6 +57,9 @@ class Recording:
     gyro_bias_rps: FloatArray  # (n, 3) body frame
     accel_bias_mps2: FloatArray  # (n, 3)
     fell: bool
+    #: (n, 12) N m: the torques applied over the interval ending at each reading (the
+    #: controller's command at the one before; zeros at the first), for the creep model.
+    torques_nm: FloatArray | None = None
 
 
 class _Recorder:
@@ -64,11 +67,14 @@ class _Recorder:
         self.inner, self.world = inner, world
         self.readings: list[SensorReadings] = []
         self.bias: list[FloatArray] = []
+        self.torques: list[FloatArray] = []
+        self._tau = np.zeros(12)  # the command in force since the last reading
 
     def _keep(self, readings: SensorReadings) -> None:
         if self.readings and readings.t_s <= self.readings[-1].t_s:
             return
         self.readings.append(readings)
+        self.torques.append(self._tau)
         noise = self.world.sensor_noise
         zero = np.zeros(3)
         self.bias.append(
@@ -83,7 +89,8 @@ class _Recorder:
 
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
         self._keep(readings)
-        return self.inner.step(t_s, readings)  # type: ignore[attr-defined]
+        self._tau = np.array(self.inner.step(t_s, readings), dtype=np.float64)  # type: ignore[attr-defined]
+        return self._tau
 
 
 def record(
@@ -110,7 +117,7 @@ def record(
     bias = np.array(rec.bias)
     name = f"{terrain} {speed_mps:g} m/s s{seed}"
     fell = result.outcome.kind.value == "fall"
-    return Recording(name, rec.readings, bias[:, :3], bias[:, 3:], fell)
+    return Recording(name, rec.readings, bias[:, :3], bias[:, 3:], fell, np.array(rec.torques))
 
 
 def _stones(terrain: str, speed_mps: float, seed: int, seconds: float, state: str) -> tuple:
@@ -178,7 +185,11 @@ def replay(
     if tilt_std_rad is not None:
         cov[0, 0] = cov[1, 1] = tilt_std_rad**2
     est.reset(first.oracle.base, first.t_s, cov)
-    estimates = [est.update(replace(r, oracle=None)) for r in rec.readings[1:]]
+    torques = getattr(rec, "torques_nm", None)  # (recordings made before it: None)
+    estimates = [
+        est.update(replace(r, oracle=None), None if torques is None else torques[k])
+        for k, r in enumerate(rec.readings[1:], start=1)
+    ]
     bias = np.concatenate([rec.gyro_bias_rps, rec.accel_bias_mps2], axis=1)
     return _trace(rec.readings[1:], estimates, bias[1:])
 

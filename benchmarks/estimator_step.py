@@ -23,7 +23,7 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 
 from stepstone.sim.loop import RunConfig, run_trial  # noqa: E402
-from stepstone.sim.types import BaseState, SensorReadings  # noqa: E402
+from stepstone.sim.types import BaseState, FloatArray, SensorReadings  # noqa: E402
 from stepstone.sim.world import World  # noqa: E402
 from stepstone.stack import sensing  # noqa: E402
 from stepstone.stack.registry import controller_entry  # noqa: E402
@@ -36,9 +36,13 @@ def recorded_readings(seconds: float, seed: int) -> list[SensorReadings]:
     seen: list[SensorReadings] = []
     original = sensing.EstimatedState.update
 
-    def recording(self: sensing.EstimatedState, readings: SensorReadings) -> BaseState:
+    def recording(
+        self: sensing.EstimatedState,
+        readings: SensorReadings,
+        joint_torques_nm: FloatArray | None = None,
+    ) -> BaseState:
         seen.append(dataclasses.replace(readings, depth=None, oracle=None))
-        return original(self, readings)
+        return original(self, readings, joint_torques_nm)
 
     entry = controller_entry("gvmpc")
     tc = TerrainConfig(kind="aligned", seed=seed)

@@ -25,6 +25,7 @@ from stepstone.robot import a1
 from stepstone.robot.kinematics import LegKinematics
 from stepstone.sim.world import World, WorldConfig
 from stepstone.terrain import TerrainConfig, make_terrain
+from tests.sim.contact_forces import foot_contact_forces
 
 
 def test_torques_deliver_the_force_by_virtual_power() -> None:
@@ -76,25 +77,6 @@ def test_bad_shapes_raise() -> None:
 HOLD_RPY = (0.06, -0.04, 0.3)  # roll, pitch, yaw of the held trunk, rad
 
 
-def _foot_contact_forces(world: World) -> np.ndarray:
-    """(4, 3) world-frame force the ground exerts on each foot, summed over its contacts."""
-    m, d = world.model, world.data
-    out = np.zeros((4, 3))
-    f6 = np.zeros(6)
-    for c in range(d.ncon):
-        con = d.contact[c]
-        mujoco.mj_contactForce(m, d, c, f6)
-        # Contact frame rows: normal (from geom1 to geom2), two tangents; the force acts
-        # on geom2 along +frame and on geom1 along -frame.
-        f_world = con.frame.reshape(3, 3).T @ f6[:3]
-        for leg, g in enumerate(world.foot_geom_ids):
-            if con.geom2 == g:
-                out[leg] += f_world
-            elif con.geom1 == g:
-                out[leg] -= f_world
-    return out
-
-
 def _settle(lam: np.ndarray, leg_gravity_ff: bool) -> tuple[np.ndarray, np.ndarray, World]:
     world = World(make_terrain(TerrainConfig(kind="flat")), WorldConfig(oracle=True))
     world.reset()
@@ -120,7 +102,7 @@ def _settle(lam: np.ndarray, leg_gravity_ff: bool) -> tuple[np.ndarray, np.ndarr
             tau = tau + d.qfrc_bias[6:]  # the legs' own weight (at rest: gravity only)
         readings = world.step(tau)
         if i >= 900:
-            forces.append(_foot_contact_forces(world))
+            forces.append(foot_contact_forces(world))
     assert np.all(world.foot_contact_truth())
     return np.mean(forces, axis=0), np.std(forces, axis=0), world
 

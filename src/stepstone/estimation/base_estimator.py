@@ -33,6 +33,18 @@ foot sink and anchors it once settled. Defaults: 0.15 s and 0.05 m/s/sqrt(Hz) (1
 over the window, twice the sink); what is left, ~0.5 mm of rise per stance after
 150 ms, gives ~2 mm/s of z drift.
 
+**Creeping feet.** MuJoCo's friction is a soft constraint: a loaded stance foot creeps
+over the ground at a velocity proportional to the tangential force on it (measured on
+the stone stack's trots at 0.25 and 0.5 m/s, true contact forces from ``mj_contactForce``
+beside the feet's unexplained motion after the first 30 ms of stance: −1.6 to −2.6 mm/s
+per N, intercept ≈ 0, R² 0.5–0.9 per leg; the front feet, pushing forward at ≈ 8 N, creep
+back ≈ 17 mm/s, about 2 mm a stance, which the filter put on the trunk). With
+``creep_mps_per_n`` > 0 and the joint torques given to :meth:`BaseStateEstimator.update`,
+the estimator takes each stance foot's ground force from them (``f = −J⁻ᵀ (τ − g(q))``,
+the legs' inertia neglected), integrates the creep ``−c f`` (horizontal, world) with the
+rolling displacement and reports the stationary point. A real robot's feet do not creep
+this way (rubber deforms, it does not flow): calibrate ``c`` on the hardware or keep 0.
+
 **Joint encoders.** ``encoder_std_rad`` 1e-4 rad: the A1's joint quantum 4.2e-5 rad
 (``SensorNoiseConfig``) with one count of jitter is 4.6e-5 rad std, doubled for the
 kinematic model's error; ``min_foot_std_m`` 0.5 mm for the rolling model's.
@@ -62,6 +74,7 @@ from stepstone.sim.types import BaseState, FloatArray, SensorReadings
 _VERTICAL = np.array([0.0, 0.0, 1.0])  # world z: a landing foot sinks along the normal
 _ALL_AXES = np.ones(3)
 _EYE3 = np.eye(3)
+_MAX_FOOT_FORCE_N = 500.0  # a near-singular leg's J⁻ᵀ must not turn noise into a creep
 
 
 @dataclass(frozen=True)
@@ -81,9 +94,19 @@ class BaseEstimatorConfig:
     settle_s: float = 0.15
     settle_slip_noise_density: float = 0.05
     settle_vertical_only: bool = True
+    landing_release_s: float = 0.0
+    """For this long after touchdown a foot is released along every axis (the settle
+    density), not only along z: a landing foot slides forward by 1-4 mm in its first
+    ~30 ms (its momentum, while MuJoCo's contact builds up), which no force model here
+    predicts; s."""
+    creep_mps_per_n: float = 0.0
+    """Stance-foot creep velocity per newton of tangential ground force, m/s/N (the
+    module docstring, "Creeping feet"); used with ``rolling_feet`` and joint torques."""
 
     def __post_init__(self) -> None:
         check_fields(self)
+        check_range("creep_mps_per_n", self.creep_mps_per_n, 0.0, 0.1)
+        check_range("landing_release_s", self.landing_release_s, 0.0, 1.0)
         check_range("encoder_std_rad", self.encoder_std_rad, 0.0, 0.5)
         check_range("min_foot_std_m", self.min_foot_std_m, 0.0, 0.5)
         check_range("settle_s", self.settle_s, 0.0, 1.0)
@@ -106,8 +129,10 @@ class BaseStateEstimator:
         self._roll_world = np.zeros((4, 3))  # rolling displacement since touchdown, m
         self._was_contact = np.zeros(4, dtype=bool)
         self._contact_age_s = np.zeros(4)  # time since each foot's touchdown
-        # (4, 3) m, trunk frame: the last reading's foot kinematics (before rolling).
+        # (4, 3) m, trunk frame: the last reading's foot kinematics (before rolling), and
+        # the points the filter was given (rolling and creep since touchdown taken off).
         self.foot_positions_body = np.zeros((4, 3))
+        self.stationary_feet_body = np.zeros((4, 3))
 
     def reset(
         self,
@@ -140,12 +165,16 @@ class BaseStateEstimator:
         self._was_contact[:] = False
         self._contact_age_s[:] = 0.0
 
-    def update(self, readings: SensorReadings) -> BaseEstimate:
+    def update(
+        self, readings: SensorReadings, joint_torques_nm: FloatArray | None = None
+    ) -> BaseEstimate:
         """Propagate with the IMU over the time since the last reading, then correct.
 
-        The readings were checked when they were made (shapes, NaN, inf), so the filter's
-        inputs built from them here skip their own checks (:func:`unchecked`): at 500 Hz
-        those cost more than the filter."""
+        ``joint_torques_nm`` (12,): the torques applied since the last reading (the
+        controller's last command), for the creep model (``creep_mps_per_n``); ignored
+        without it. The readings were checked when they were made (shapes, NaN, inf), so
+        the filter's inputs built from them here skip their own checks
+        (:func:`unchecked`): at 500 Hz those cost more than the filter."""
         if self._ekf is None:
             raise SimulationError("BaseStateEstimator.reset() must be called before update()")
         dt = readings.t_s - self._t_last
@@ -159,7 +188,8 @@ class BaseStateEstimator:
             if settling.any():
                 var = settling * (cfg.settle_slip_noise_density**2 * dt)
                 axes = _VERTICAL if cfg.settle_vertical_only else _ALL_AXES
-                self._ekf.add_foot_noise_unchecked(var[:, None] * axes)
+                landing = (self._contact_age_s < cfg.landing_release_s)[:, None]
+                self._ekf.add_foot_noise_unchecked(var[:, None] * np.where(landing, 1.0, axes))
         self._contact_age_s = np.where(
             contact & self._was_contact, self._contact_age_s + max(dt, 0.0), 0.0
         )
@@ -171,8 +201,11 @@ class BaseStateEstimator:
             R = self._ekf.R_world_body
             self._roll_world[~self._was_contact] = 0.0  # touchdown: start a new stance
             v_roll = self._rolling_velocity_world(q, readings.dq_joints, readings.gyro_body, R)
+            if cfg.creep_mps_per_n > 0.0 and joint_torques_nm is not None:
+                v_roll += self._creep_velocity_world(q, joint_torques_nm, R)
             self._roll_world[contact] += max(dt, 0.0) * v_roll[contact]
             p_feet = p_feet - self._roll_world @ R  # rows: Rᵀ Δ_i
+        self.stationary_feet_body = p_feet
         self._was_contact = contact.copy()
         legs = unchecked(LegMeasurement, contact=contact, p_foot_body=p_feet, cov_foot_body=cov)
         self._ekf.correct(legs)
@@ -181,6 +214,17 @@ class BaseStateEstimator:
     @property
     def _foot_floor(self) -> FloatArray:
         return (self.config.min_foot_std_m**2) * _EYE3
+
+    def _creep_velocity_world(
+        self, q: FloatArray, tau: FloatArray, R_world_body: FloatArray
+    ) -> FloatArray:
+        """(4, 3) creep velocity −c f_t of each foot, world (z 0), from the ground force on
+        it that the torques imply (:meth:`LegKinematics.foot_forces_body`)."""
+        f_world = self._kin.foot_forces_body(q, tau, R_world_body) @ R_world_body.T
+        f_world = np.clip(f_world, -_MAX_FOOT_FORCE_N, _MAX_FOOT_FORCE_N)
+        v = -self.config.creep_mps_per_n * f_world
+        v[:, 2] = 0.0
+        return v
 
     @staticmethod
     def _rolling_velocity_world(

@@ -85,3 +85,18 @@ class LegKinematics:
         self.model.opt.gravity[:] = R.T @ self._gravity_world
         mujoco.mj_rne(self.model, self.data, 0, self._bias)
         return self._bias[6:].copy()
+
+    def foot_forces_body(
+        self, q_joints: FloatArray, tau_nm: FloatArray, R_world_body: FloatArray
+    ) -> FloatArray:
+        """(4, 3) ground force on each foot, trunk frame, N, that the joint torques imply
+        for a leg at rest with its foot on the ground: τ − g(q) = −Jᵀ f (the legs' own
+        inertia neglected: a stance leg barely accelerates). Meaningless for a swinging
+        leg; a near-singular leg (straight knee) amplifies torque errors."""
+        tau = np.asarray(tau_nm, dtype=np.float64)
+        if tau.shape != (a1.N_JOINTS,) or not np.isfinite(tau).all():
+            raise ConfigError(f"tau_nm must be 12 finite joint torques, got {tau!r}")
+        rhs = (tau - self.gravity_torques(q_joints, R_world_body)).reshape(a1.N_LEGS, 3, 1)
+        jac_t = np.transpose(self.foot_jacobians_body(q_joints), (0, 2, 1))
+        forces = np.asarray(-np.linalg.solve(jac_t, rhs)[..., 0], dtype=np.float64)
+        return forces

@@ -73,7 +73,10 @@ class OracleState:
     def reset(self, readings: SensorReadings) -> BaseState:
         return self.update(readings)
 
-    def update(self, readings: SensorReadings) -> BaseState:
+    def update(
+        self, readings: SensorReadings, joint_torques_nm: FloatArray | None = None
+    ) -> BaseState:
+        """The true state (``joint_torques_nm``: accepted, as the estimator's, unused)."""
         if readings.oracle is None:
             raise ConfigError(
                 "the state oracle needs the ground truth: run with WorldConfig(oracle=True)"
@@ -158,8 +161,12 @@ class EstimatedState:
         self._history.clear()
         return self.update(readings)
 
-    def update(self, readings: SensorReadings) -> BaseState:
-        est = self.estimator.update(readings)
+    def update(
+        self, readings: SensorReadings, joint_torques_nm: FloatArray | None = None
+    ) -> BaseState:
+        """One filter step on ``readings``; ``joint_torques_nm`` (12,): the torques
+        applied since the last reading, for the estimator's creep model."""
+        est = self.estimator.update(readings, joint_torques_nm)
         self.estimate = est
         R = est.R_world_body
         p = est.p_world.copy()

@@ -149,6 +149,7 @@ class StoneTrotController(TrotController):
     # --- state and map -----------------------------------------------------------------
     def reset(self, readings: SensorReadings) -> None:
         self._debounce.reset(readings.foot_contact)
+        self._applied_tau = None
         self._base = self.state_source.reset(readings)
         if readings.depth is not None:  # the map's pose only when an image arrives
             self.footholds_source.update(readings, self.state_source.pose(readings.depth.t_s))
@@ -170,12 +171,16 @@ class StoneTrotController(TrotController):
         super().reset(readings)
 
     def step(self, t_s: float, readings: SensorReadings) -> FloatArray:
-        return super().step(t_s, self._debounce.apply(readings))
+        tau = super().step(t_s, self._debounce.apply(readings))
+        # What the motors apply until the next reading (MuJoCo clips to the same range):
+        # the estimator's creep model reads the feet's ground forces from it.
+        self._applied_tau = np.clip(tau, -a1.MOTOR_TORQUE_LIMIT_NM, a1.MOTOR_TORQUE_LIMIT_NM)
+        return tau
 
     def _base_state(self, readings: SensorReadings) -> BaseState:
         if self._base is not None and self._base_t == readings.t_s:
             return self._base  # reset() and the first step() share one reading
-        self._base = self.state_source.update(readings)
+        self._base = self.state_source.update(readings, self._applied_tau)
         self._base_t = readings.t_s
         if self._gyro_calibration is not None and isinstance(self.state_source, EstimatedState):
             # Standing still on the start platform (all four feet down while it stands).
@@ -192,6 +197,7 @@ class StoneTrotController(TrotController):
         return self._base
 
     _base_t = float("nan")
+    _applied_tau: FloatArray | None = None  # none before the first step
 
     # --- planning -----------------------------------------------------------------------
     def _plan_footholds(
