@@ -31,7 +31,7 @@ level start platform, ``level_attitude_from_feet``, instead of the config's 0.05
 again.
 
     python benchmarks/estimator_drift.py [--seeds 2] [--seconds 20] [--in-loop] [--previous]
-        [--tilt-prior 0.003] [--creep 0.0015 --release 0.03]
+        [--tilt-prior 0.003] [--creep 0.002 --release 0.05]
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def main() -> None:
     parser.add_argument("--previous", action="store_true", help="also the old defaults")
     parser.add_argument("--tilt-prior", type=float, default=None, help="also this start σ")
     parser.add_argument("--creep", type=float, default=None, help="creep model, m/s/N")
-    parser.add_argument("--release", type=float, default=0.03, help="landing release, s")
+    parser.add_argument("--release", type=float, default=0.05, help="landing release, s")
     parser.add_argument("--out", default="runs/estimator_drift.jsonl")
     parser.add_argument("--recordings", default="runs/estimator_recordings")
     parser.add_argument("--table", nargs="+", help="only print the table of these --out files")
