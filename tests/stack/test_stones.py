@@ -95,14 +95,15 @@ def test_foot_lines_follow_the_trunk_by_foot_line_follow() -> None:
 def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -> None:
     """After each feasible plan the path moves ``path_follow_footholds`` of the way to the
     middle of the front feet's next footholds; the feet's lines are the path's ± the
-    nominal width (with ``foot_line_follow`` 0, as here); 0 keeps the centre line."""
+    nominal width (with ``foot_line_follow`` 0, as here); 0 keeps the centre line;
+    ``path_max_offset_m`` keeps the path within that of the centre line."""
     from stepstone.terrain import NOMINAL_FOOT_Y_M
 
     tc = TerrainConfig(kind="random", seed=7, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
-    for follow in (0.0, 0.5):
+    for follow, bound in ((0.0, None), (0.5, None), (1.0, 0.01)):
         cfg = StoneTrotConfig(
             state_source="oracle", map_source="oracle", foot_line_follow=0.0,
-            path_follow_footholds=follow,
+            path_follow_footholds=follow, path_max_offset_m=bound,
         )  # fmt: skip
         terrain = make_terrain(tc)
         ctrl = StoneTrotController(with_course(cfg, tc), terrain=terrain)
@@ -119,7 +120,7 @@ def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -
         plans = [plan for _, plan in ctrl.plans]
         assert len(plans) >= 8 and all(p.feasible for p in plans)
         sign = np.array([-1.0, 1.0, -1.0, 1.0])  # FR, FL, RR, RL
-        path = 0.0
+        path, bound_held = 0.0, False
         for plan, before in zip(plans, paths[-len(plans) :], strict=True):
             assert before == pytest.approx(path, abs=1e-12)
             for k, legs in enumerate(plan.swing_legs):
@@ -128,10 +129,15 @@ def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -
                     assert line == pytest.approx(path + sign[leg] * NOMINAL_FOOT_Y_M, abs=1e-9)
             front = plan.footholds_by_leg()[:2, 0, 1]
             path += follow * (0.5 * float(front.sum()) - path)
+            if bound is not None and abs(path) > bound:
+                path, bound_held = float(np.clip(path, -bound, bound)), True
         assert ctrl.path_y_m == pytest.approx(path, abs=1e-12)
         assert (path == 0.0) == (follow == 0.0)  # seed 7: its first stones sit to the left
+        assert bound_held == (bound is not None)  # the 1 cm bound was met, and kept
     with pytest.raises(ConfigError, match="path_follow_footholds"):
         StoneTrotConfig(path_follow_footholds=-0.1)
+    with pytest.raises(ConfigError, match="path_max_offset_m"):
+        StoneTrotConfig(path_max_offset_m=-0.01)
 
 
 def test_the_full_stack_runs_on_its_own_sensors() -> None:

@@ -266,9 +266,11 @@ class StoneTrotController(TrotController):
                 self._footholds = np.column_stack([feet, np.full(4, ground + a1.FOOT_RADIUS_M)])
                 if cfg.path_follow_footholds > 0.0:  # the trunk between its front footholds
                     middle = 0.5 * float(feet[0, 1] + feet[1, 1])
-                    self._set_path(
-                        self._path_y + cfg.path_follow_footholds * (middle - self._path_y)
-                    )
+                    path_y = self._path_y + cfg.path_follow_footholds * (middle - self._path_y)
+                    if cfg.path_max_offset_m is not None:
+                        bound = cfg.path_max_offset_m
+                        path_y = min(max(path_y, -bound), bound)
+                    self._set_path(path_y)
                 return
             reason = plan.reason
         self.stop_decision = reason

@@ -172,6 +172,12 @@ class StoneTrotConfig:
         whatever frame the map is in. Measured with 1 on random courses 8100–8149 (not
         used to design it): IMU noise ×3 36/50 → 46/50 (McNemar p = 0.021), nominal
         47/50 → 49/50; and Table I with it (README, "Table I").
+    path_max_offset_m: with ``path_follow_footholds``, the farthest the trunk's path may
+        move from the course's centre line (in the state's frame), m; None (the default)
+        does not bound it. The drift the path follows is 4–7 cm at 3 m under IMU noise
+        ×3; a push of 5 N s moves the trunk ≈ 13 cm, and unbounded, the path then
+        follows footholds the push put on one stone row (README, "Fault matrix on the
+        default"). Allowed [0, 1].
     blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
         mark time instead (every foot re-planned with step length 0 about where it
         stands, on its own line, while the gait reference steers the trunk back to its
@@ -220,6 +226,7 @@ class StoneTrotConfig:
     contact_debounce_samples: int = 1
     path_follow_footholds: float = 1.0
     blocked_mark_time_steps: int = 0
+    path_max_offset_m: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -238,6 +245,8 @@ class StoneTrotConfig:
         check_range("max_image_age_s", self.max_image_age_s, 1e-3, 60.0)
         check_range("foot_line_follow", self.foot_line_follow, 0.0, 1.0)
         check_range("path_follow_footholds", self.path_follow_footholds, 0.0, 1.0)
+        if self.path_max_offset_m is not None:
+            check_range("path_max_offset_m", self.path_max_offset_m, 0.0, 1.0)
         check_range("gyro_calibration_s", self.gyro_calibration_s, 0.0, 10.0)
         check_range("contact_debounce_samples", self.contact_debounce_samples, 1, 50)
         check_range("blocked_mark_time_steps", self.blocked_mark_time_steps, 0, 20)
