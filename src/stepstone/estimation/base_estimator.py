@@ -42,8 +42,13 @@ back ≈ 17 mm/s, about 2 mm a stance, which the filter put on the trunk). With
 ``creep_mps_per_n`` > 0 and the joint torques given to :meth:`BaseStateEstimator.update`,
 the estimator takes each stance foot's ground force from them (``f = −J⁻ᵀ (τ − g(q))``,
 the legs' inertia neglected), integrates the creep ``−c f`` (horizontal, world) with the
-rolling displacement and reports the stationary point. A real robot's feet do not creep
-this way (rubber deforms, it does not flow): calibrate ``c`` on the hardware or keep 0.
+rolling displacement and reports the stationary point. In its first ~30 ms a landing
+foot slides forward instead (1–4 mm: its momentum while the contact builds up, more than
+the force explains); ``landing_release_s`` lets the filter release it along every axis
+for that long (within ``settle_s``). Measured together (README, "Creeping feet"): the
+drift at 0.5 m/s on stones 1.91 → 0.29 % of the distance. A real robot's feet do not
+creep this way (rubber deforms, it does not flow): calibrate ``c`` on the hardware or
+keep 0.
 
 **Joint encoders.** ``encoder_std_rad`` 1e-4 rad: the A1's joint quantum 4.2e-5 rad
 (``SensorNoiseConfig``) with one count of jitter is 4.6e-5 rad std, doubled for the
@@ -98,7 +103,8 @@ class BaseEstimatorConfig:
     """For this long after touchdown a foot is released along every axis (the settle
     density), not only along z: a landing foot slides forward by 1-4 mm in its first
     ~30 ms (its momentum, while MuJoCo's contact builds up), which no force model here
-    predicts; s."""
+    predicts; s, within ``settle_s`` (the settle window is where the extra density is
+    added)."""
     creep_mps_per_n: float = 0.0
     """Stance-foot creep velocity per newton of tangential ground force, m/s/N (the
     module docstring, "Creeping feet"); used with ``rolling_feet`` and joint torques."""
