@@ -17,7 +17,7 @@ $(BIN)/python:
 demo: $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	$(BIN)/stepstone run --controller gvmpc --terrain random --seed 300 \
-		--duration 25 --out $(OUT) --overwrite
+		--duration 30 --out $(OUT) --overwrite
 
 # Install the development extras and run the whole check suite.
 check: $(BIN)/python

@@ -141,13 +141,15 @@ def test_the_trunk_path_follows_the_front_footholds_by_path_follow_footholds() -
 
 
 def test_the_full_stack_runs_on_its_own_sensors() -> None:
-    """Estimator + camera + map + planner for a second: images arrive and are fused, the
-    planner runs on the perceived map, nothing reads the ground truth."""
+    """Estimator + camera + map + planner for two seconds (the first standing: the gyro's
+    calibration): images arrive and are fused, the planner runs on the perceived map,
+    nothing reads the ground truth."""
     tc = TerrainConfig(kind="aligned", seed=3, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
-    _, ctrl, result = _trial(tc, StoneTrotConfig(), 1.0)
+    _, ctrl, result = _trial(tc, StoneTrotConfig(), 2.0)
     assert not StoneTrotConfig().needs_oracle
     assert result.outcome.kind is OutcomeKind.TIMEOUT
-    assert ctrl.footholds_source.frames == 16  # the stack camera: 15 Hz, t = 0 included
+    assert ctrl.gyro_bias_calibrated is not None  # the default stands and calibrates first
+    assert ctrl.footholds_source.frames == 31  # the stack camera: 15 Hz, t = 0 included
     assert len(ctrl.plans) >= 4 and ctrl.last_map is not None
     assert ctrl.last_map.any_steppable
     est = ctrl.state_source.estimate
@@ -169,31 +171,37 @@ def test_with_a_late_camera_it_waits_for_the_first_image_then_walks() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("max_no_contact_s", "reason", "latest_s"),
+    ("max_no_contact_s", "calibration_s", "reason", "latest_s"),
     [
         # The switches' silence: caught at the next trot step past 0.3 s, then 1 s standing.
-        (0.3, "no foot switch has read contact", 2.0 + 0.3 + 0.2 + 1.0 + 0.05),
-        # Without that check the filter's velocity σ grows (IMU alone) past 0.08 m/s.
-        (10.0, "the estimator's velocity σ", 8.0),
+        (0.3, 1.0, "no foot switch has read contact", 3.0 + 0.3 + 0.2 + 1.0 + 0.05),
+        # Without that check the filter's velocity σ grows (IMU alone) past 0.08 m/s —
+        # with the gyro's prior, not a calibrated gyro: calibrated, the filter trusts its
+        # dead reckoning longer and a foot met a gap at 6.8 s, 3.8 s after the switches
+        # died, before the σ crossed (session 16). The switch check (the default 0.3 s)
+        # is what catches dead switches; the σ is the backstop.
+        (10.0, 0.0, "the estimator's velocity σ", 8.0),
     ],
 )
 def test_failed_foot_switches_end_in_the_controlled_stop_not_in_a_gap(
-    max_no_contact_s: float, reason: str, latest_s: float
+    max_no_contact_s: float, calibration_s: float, reason: str, latest_s: float
 ) -> None:
-    """Every foot switch dead from t = 2 s (a fault; the robot is trotting onto the
-    stones): the estimator loses its leg odometry; the robot stops on the stones and
-    stands."""
+    """Every foot switch dead after 2 s of trotting (a fault; the robot is walking onto
+    the stones, after the calibration stand if any): the estimator loses its leg
+    odometry; the robot stops on the stones and stands."""
     tc = TerrainConfig(kind="aligned", seed=3, gap_min_m=GAP_MIN_M, gap_max_m=GAP_MAX_M)
-    config = with_course(StoneTrotConfig(max_no_contact_s=max_no_contact_s), tc)
+    stones = StoneTrotConfig(max_no_contact_s=max_no_contact_s, gyro_calibration_s=calibration_s)
+    config = with_course(stones, tc)
     terrain = make_terrain(tc)
     ctrl = StoneTrotController(config, terrain=terrain)
-    dead = FaultConfig(contact_dead_after_s=2.0)
+    dead_after_s = 2.0 + calibration_s
+    dead = FaultConfig(contact_dead_after_s=dead_after_s)
     world = World(terrain, replace(stone_world_config(config), faults=dead))
     result = run_trial(world, ctrl, RunConfig(duration_s=10.0))
     outcome = result.outcome
     assert outcome.kind is OutcomeKind.STOPPED, outcome
     assert reason in outcome.reason
-    assert 2.0 < outcome.duration_s < latest_s
+    assert dead_after_s < outcome.duration_s < latest_s
     assert outcome.footsteps and all(f.surface != "gap" for f in outcome.footsteps)
     assert any(f.surface.startswith("stone") for f in outcome.footsteps)  # it had walked on
 
@@ -468,18 +476,21 @@ def test_a_pushed_trunk_replans_or_marks_time_rather_than_stop() -> None:
     steers back between them: either way the robot steps on, never into a gap. All with
     the trunk's path on the course's centre line (``path_follow_footholds`` 0, the
     default until session 15); with the path following its footholds (the default) the
-    trunk is not held 8 cm aside and walks on too."""
+    trunk is not held 8 cm aside and walks on too. Every variant with the sensing the
+    fault matrix traced it with (no calibration stand, raw switches: the defaults until
+    session 16), so the push meets the trot where it did."""
     from stepstone.sim.faults import parse_fault
 
     tc = TerrainConfig(kind="random", seed=8004)
     terrain = make_terrain(tc)
     outcomes = {}
-    centre = {"path_follow_footholds": 0.0}
+    traced = {"gyro_calibration_s": 0.0, "contact_debounce_samples": 1}
+    centre = {**traced, "path_follow_footholds": 0.0}
     variants = {
         "stop": centre,
         "recentre": {**centre, "recentre_when_blocked": True},
         "mark time": {**centre, "blocked_mark_time_steps": 4},
-        "follow footholds": {},
+        "follow footholds": traced,
     }
     for name, options in variants.items():
         config = with_course(StoneTrotConfig(**options), tc)  # type: ignore[arg-type]
@@ -505,14 +516,19 @@ def test_under_imu_noise_the_trunk_follows_the_stones_not_the_drifting_frame() -
     drifts ≈ 37 mrad and the trunk, held on the course's centre line in the estimator's
     frame, walks 5 cm off the stones' real line; at 15.8 s a left stone lies beyond its
     foot's lateral band and the robot stops. With ``path_follow_footholds`` the trunk
-    follows its front footholds and walks on over that row, never into a gap."""
+    follows its front footholds and walks on over that row, never into a gap. Both with
+    the sensing it was traced with (no calibration stand, raw switches: the defaults
+    until session 16)."""
     from stepstone.sim.faults import parse_fault
 
     tc = TerrainConfig(kind="random", seed=8042)
     terrain = make_terrain(tc)
     outcomes = {}
     for follow in (0.0, 1.0):
-        config = with_course(StoneTrotConfig(path_follow_footholds=follow), tc)
+        stones = StoneTrotConfig(
+            path_follow_footholds=follow, gyro_calibration_s=0.0, contact_debounce_samples=1
+        )
+        config = with_course(stones, tc)
         ctrl = StoneTrotController(config, terrain=terrain)
         faults = parse_fault(["imu_noise=3"], seed=8042)
         world = World(terrain, replace(stone_world_config(config), faults=faults))

@@ -39,7 +39,9 @@ class HeuristicStoneConfig(StoneTrotConfig):
     except ``planner`` and the step-sequence options (``foot_line_follow``,
     ``keep_step_lengths``, ``recentre_when_blocked``, ``path_follow_footholds``,
     ``blocked_mark_time_steps``, ``support_gain_per_s``), which the heuristic does not use
-    (it plans no step sequence and steers no path).
+    (it plans no step sequence and steers no path), and ``gyro_calibration_s``: it starts
+    walking at once, as motion_imitation's does (default 0 here, to say so; the library
+    stack's default stands 1 s first). It takes the debounced switches as they do.
     """
 
     trot: TrotControllerConfig = field(
@@ -51,6 +53,7 @@ class HeuristicStoneConfig(StoneTrotConfig):
         )
     )
     search_radius_m: float = 0.15
+    gyro_calibration_s: float = 0.0  # not used: the heuristic stands no calibration
 
     def __post_init__(self) -> None:
         check_fields(self)

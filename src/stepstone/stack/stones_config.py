@@ -155,9 +155,12 @@ class StoneTrotConfig:
     gyro_calibration_s: with the estimator, how long the robot stands on the start
         platform before its first step to calibrate the gyro, s: the mean reading at
         standstill is the bias (:mod:`stepstone.estimation.gyro_calibration`), and the
-        filter restarts from the standing pose with it. 0 (the default) starts walking at
-        once, with the filter's bias prior (``estimator.inekf.initial_gyro_bias_std``,
-        sized for an IMU calibrated before the run). Allowed [0, 10].
+        filter restarts from the standing pose with it. Default 1 s (what an A1 does at
+        power-on: an uncalibrated gyro, 0.01 rad/s, 0/50 → 49/50 on random courses,
+        README, "Fault matrix at 50 trials per cell"; Table I unchanged with it, session
+        16); 0 starts walking at once, with the filter's bias prior
+        (``estimator.inekf.initial_gyro_bias_std``, sized for an IMU calibrated before
+        the run). Allowed [0, 10].
     recentre_when_blocked: a plan on the foot lines that follow the trunk that would
         stop is planned once more on the course's own lines (``foot_line_follow`` 0), and
         taken if feasible: a trunk pushed sideways off the course moves its lines off the
@@ -177,7 +180,7 @@ class StoneTrotConfig:
         does not bound it. The drift the path follows is 4–7 cm at 3 m under IMU noise
         ×3; a push of 5 N s moves the trunk ≈ 13 cm, and unbounded, the path then
         follows footholds the push put on one stone row (README, "Fault matrix on the
-        default"). Allowed [0, 1].
+        path-following stack"). Allowed [0, 1].
     blocked_mark_time_steps: how many consecutive trot steps a plan that would stop may
         mark time instead (every foot re-planned with step length 0 about where it
         stands, on its own line, while the gait reference steers the trunk back to its
@@ -190,8 +193,9 @@ class StoneTrotConfig:
         not safe beyond a push yet. Allowed [0, 20].
     contact_debounce_samples: how many consecutive foot-switch samples must agree before
         the controller and its estimator take a change of contact
-        (:mod:`stepstone.stack.contact_filter`); 1 (the default) takes every sample.
-        Allowed [1, 50].
+        (:mod:`stepstone.stack.contact_filter`). Default 3 (a change is taken 4 ms late;
+        2 % of samples flipped: 43/50 → 49/50 on random courses, README, "Fault matrix
+        at 50 trials per cell"); 1 takes every sample. Allowed [1, 50].
     """
 
     trot: TrotControllerConfig = field(
@@ -221,9 +225,9 @@ class StoneTrotConfig:
     keep_step_lengths: bool = False
     foot_line_follow: float = 1.0
     support_gain_per_s: float = 1.0
-    gyro_calibration_s: float = 0.0
+    gyro_calibration_s: float = 1.0
     recentre_when_blocked: bool = False
-    contact_debounce_samples: int = 1
+    contact_debounce_samples: int = 3
     path_follow_footholds: float = 1.0
     blocked_mark_time_steps: int = 0
     path_max_offset_m: float | None = None
