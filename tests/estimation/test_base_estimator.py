@@ -9,6 +9,7 @@ from stepstone.control.standing import StandingController
 from stepstone.errors import ConfigError, SimulationError
 from stepstone.estimation.base_estimator import BaseEstimatorConfig, BaseStateEstimator
 from stepstone.planning.nominal_reference import VelocityCommand
+from stepstone.robot import a1
 from stepstone.sim.loop import Controller, RunConfig, run_trial
 from stepstone.sim.types import FloatArray, SensorReadings
 from stepstone.sim.world import World, WorldConfig
@@ -89,7 +90,8 @@ class _BesideWithTorques(_Beside):
         R, p = truth.base.R_world_body, truth.base.p_world
         self.points_world.append(p + self.estimator.stationary_feet_body @ R.T)
         self.contact.append(readings.foot_contact.copy())
-        self.tau = np.clip(self.inner.step(t_s, readings), -33.5, 33.5)
+        limit = a1.MOTOR_TORQUE_LIMIT_NM  # what MuJoCo applies (ctrlrange)
+        self.tau = np.clip(self.inner.step(t_s, readings), -limit, limit)
         return self.tau
 
 
